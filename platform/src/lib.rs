@@ -1,0 +1,4 @@
+//! IACS on-board software.
+
+pub mod model;
+pub mod scenario;
