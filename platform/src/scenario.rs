@@ -73,7 +73,8 @@ impl Scenario {
     }
 
     pub fn parse(text: &str) -> Result<Scenario> {
-        let f: ScenarioFile = serde_json::from_str(text).map_err(|e| anyhow!("line {}, column {}: {e}", e.line(), e.column()))?;
+        let f: ScenarioFile =
+            serde_json::from_str(text).map_err(|e| anyhow!("line {}, column {}: {e}", e.line(), e.column()))?;
         let _ = (&f.description, &f.generated_by, &f.inputs, &f.notes);
         if f.units.len() != N_UNITS {
             bail!("`units` has {} entries; the rig has {N_UNITS} VSCMGs", f.units.len());
@@ -105,7 +106,9 @@ impl Scenario {
             .collect();
         let h = f.hub_inertia_kg_m2;
         let cluster = Cluster {
-            platform_inertia: Matrix3::new(h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], h[2][2]),
+            platform_inertia: Matrix3::new(
+                h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], h[2][2],
+            ),
             units: [units[0], units[1], units[2], units[3]],
         };
         cluster.check_axes().map_err(|e| anyhow!("`units`: {e}"))?;
@@ -204,7 +207,16 @@ impl InputTable {
 
 /// The reference CSV's column names for the state rows `platform plant` writes.
 pub fn header() -> String {
-    let mut cols = vec!["t".to_string(), "qw".into(), "qx".into(), "qy".into(), "qz".into(), "wx".into(), "wy".into(), "wz".into()];
+    let mut cols = vec![
+        "t".to_string(),
+        "qw".into(),
+        "qx".into(),
+        "qy".into(),
+        "qz".into(),
+        "wx".into(),
+        "wy".into(),
+        "wz".into(),
+    ];
     for name in ["Omega", "gamma", "gammadot"] {
         cols.extend((1..=N_UNITS).map(|k| format!("{name}{k}")));
     }
@@ -233,7 +245,12 @@ pub fn step(cluster: &Cluster, x: &RigidState, drive: &Drive, dt: f64) -> RigidS
 }
 
 /// Runs the scenario and calls `emit(k, t, state)` at every step (k = 0 is the initial state).
-pub fn simulate(sc: &Scenario, inputs: &InputTable, duration_s: f64, mut emit: impl FnMut(usize, f64, &RigidState)) -> RigidState {
+pub fn simulate(
+    sc: &Scenario,
+    inputs: &InputTable,
+    duration_s: f64,
+    mut emit: impl FnMut(usize, f64, &RigidState),
+) -> RigidState {
     let steps = (duration_s / sc.dt_s).round() as usize;
     let mut x = sc.initial;
     emit(0, 0.0, &x);

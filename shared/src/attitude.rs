@@ -82,20 +82,12 @@ pub fn euler_from_quat(q: &Quaternion<f64>) -> Euler321 {
 /// parameters. Equal to the third column of `R^{BI}`.
 pub fn k_body(q: &Quaternion<f64>) -> Vector3<f64> {
     let (b0, b1, b2, b3) = (q.w, q.i, q.j, q.k);
-    Vector3::new(
-        2.0 * (b1 * b3 - b0 * b2),
-        2.0 * (b2 * b3 + b0 * b1),
-        b0 * b0 - b1 * b1 - b2 * b2 + b3 * b3,
-    )
+    Vector3::new(2.0 * (b1 * b3 - b0 * b2), 2.0 * (b2 * b3 + b0 * b1), b0 * b0 - b1 * b1 - b2 * b2 + b3 * b3)
 }
 
 /// Paper Eq. 8 written in Euler angles.
 pub fn k_body_from_euler(e: &Euler321) -> Vector3<f64> {
-    Vector3::new(
-        -e.theta.sin(),
-        e.phi.sin() * e.theta.cos(),
-        e.phi.cos() * e.theta.cos(),
-    )
+    Vector3::new(-e.theta.sin(), e.phi.sin() * e.theta.cos(), e.phi.cos() * e.theta.cos())
 }
 
 /// Euler-parameter kinematics: `q̇ = ½ q ⊗ (0, ω)` for the body rate ω in body components.

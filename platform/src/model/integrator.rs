@@ -20,8 +20,5 @@ pub fn rk4<S: OdeState>(x: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
     let k2 = f(&x.add_scaled(&k1, 0.5 * h));
     let k3 = f(&x.add_scaled(&k2, 0.5 * h));
     let k4 = f(&x.add_scaled(&k3, h));
-    x.add_scaled(&k1, h / 6.0)
-        .add_scaled(&k2, h / 3.0)
-        .add_scaled(&k3, h / 3.0)
-        .add_scaled(&k4, h / 6.0)
+    x.add_scaled(&k1, h / 6.0).add_scaled(&k2, h / 3.0).add_scaled(&k3, h / 3.0).add_scaled(&k4, h / 6.0)
 }
