@@ -105,12 +105,10 @@ impl Scenario {
             })
             .collect();
         let h = f.hub_inertia_kg_m2;
-        let cluster = Cluster {
-            platform_inertia: Matrix3::new(
-                h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], h[2][2],
-            ),
-            units: [units[0], units[1], units[2], units[3]],
-        };
+        let cluster = Cluster::new(
+            Matrix3::new(h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], h[2][2]),
+            [units[0], units[1], units[2], units[3]],
+        );
         cluster.check_axes().map_err(|e| anyhow!("`units`: {e}"))?;
         let i = &f.initial;
         let q = i.attitude_quaternion_wxyz;

@@ -52,11 +52,34 @@ impl Unit {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cluster {
     /// `ᴮI`: platform plus the units' point masses, about the centre of rotation [kg m²].
-    pub platform_inertia: Matrix3<f64>,
-    pub units: [Unit; N_UNITS],
+    pub(crate) platform_inertia: Matrix3<f64>,
+    pub(crate) units: [Unit; N_UNITS],
+    /// `ᴮI + Σ I_ct (1 − g gᵀ)`: the part of the reduced mass matrix that does not turn with γ
+    /// (see `eom`), kept so each evaluation adds only the `s sᵀ` terms.
+    pub(crate) m_fixed: Matrix3<f64>,
+    /// `I_cg g gᵀ` per unit, added back when a gimbal is locked.
+    pub(crate) ggt_icg: [Matrix3<f64>; N_UNITS],
 }
 
 impl Cluster {
+    pub fn new(platform_inertia: Matrix3<f64>, units: [Unit; N_UNITS]) -> Cluster {
+        let mut m_fixed = platform_inertia;
+        for u in &units {
+            let ggt = u.gimbal_axis * u.gimbal_axis.transpose();
+            m_fixed += (Matrix3::identity() - ggt) * u.i_ct();
+        }
+        let ggt_icg = std::array::from_fn(|k| units[k].gimbal_axis * units[k].gimbal_axis.transpose() * units[k].i_cg());
+        Cluster { platform_inertia, units, m_fixed, ggt_icg }
+    }
+
+    pub fn platform_inertia(&self) -> &Matrix3<f64> {
+        &self.platform_inertia
+    }
+
+    pub fn units(&self) -> &[Unit; N_UNITS] {
+        &self.units
+    }
+
     /// Paper Eq. 2: `J(γ) = ᴮI + A_s I_cs A_sᵀ + A_t I_ct A_tᵀ + A_g I_cg A_gᵀ`.
     pub fn inertia(&self, gamma: &[f64; N_UNITS]) -> Matrix3<f64> {
         let mut j = self.platform_inertia;

@@ -91,17 +91,19 @@ pub struct Accelerations {
 
 impl Cluster {
     /// Solves Eq. 1 with the unit equations for ω̇, γ̈, Ω̇.
+    ///
+    /// The reduced matrix `M = J − Σ_free I_cg g gᵀ − Σ_free I_ws s sᵀ` is assembled from
+    /// `s sᵀ + t tᵀ + g gᵀ = 1`: `M = ᴮI + Σ I_ct (1 − g gᵀ) + Σ (I_cs − I_ct − [free] I_ws) s sᵀ`
+    /// (+ `I_cg g gᵀ` for a locked gimbal), so only one outer product turns with each γ.
     pub fn accelerations(&self, x: &RigidState, d: &Drive) -> Accelerations {
         let w = x.omega;
-        let mut j = self.platform_inertia;
-        // Angular momentum H = Jω + A_g I_cg γ̇ + A_s I_ws Ω (body components).
-        let mut h_cluster = Vector3::zeros();
+        // Jω + A_g I_cg γ̇ + A_s I_ws Ω: the angular momentum of Eq. 1's last term.
+        let mut h = self.platform_inertia * w;
         // Right-hand side of M ω̇ = rhs, built as the terms of Eq. 1 are moved across.
         let mut rhs = d.torque_ext;
-        let mut m_reduction = Matrix3::zeros();
+        let mut m = self.m_fixed;
         let mut gimbal_free = [0.0; N_UNITS];
         let mut wheel_free = [0.0; N_UNITS];
-        let mut gs = [Vector3::zeros(); N_UNITS];
         let mut ss = [Vector3::zeros(); N_UNITS];
         for k in 0..N_UNITS {
             let u = &self.units[k];
@@ -109,39 +111,38 @@ impl Cluster {
             let (s, t) = u.axes(sg, cg);
             let g = u.gimbal_axis;
             let (i_cs, i_ct, i_cg, i_ws) = (u.i_cs(), u.i_ct(), u.i_cg(), u.wheel_spin);
-            let (w_s, w_t) = (s.dot(&w), t.dot(&w));
+            let (w_s, w_t, w_g) = (s.dot(&w), t.dot(&w), g.dot(&w));
             let (gd, om) = (x.gamma_dot[k], x.wheel_speed[k]);
-            // Eq. 2 contribution of this unit to J(γ).
-            j += s * s.transpose() * i_cs + t * t.transpose() * i_ct + g * g.transpose() * i_cg;
-            h_cluster += g * (i_cg * gd) + s * (i_ws * om);
+            h += s * (i_cs * w_s + i_ws * om) + t * (i_ct * w_t) + g * (i_cg * (w_g + gd));
             // Eq. 1, first line: J̇ω = Σ γ̇ (I_cs − I_ct)(t ω_s + s ω_t); and A_t I_ws [Ω]ᵈ γ̇.
-            rhs -= (t * w_s + s * w_t) * (gd * (i_cs - i_ct)) + t * (i_ws * om * gd);
+            rhs -= t * (gd * ((i_cs - i_ct) * w_s + i_ws * om)) + s * (gd * (i_cs - i_ct) * w_t);
             // Gimbal equation: γ̈ = a − gᵀω̇, a the free gimbal acceleration.
-            if !d.gimbal_locked[k] {
+            if d.gimbal_locked[k] {
+                m += self.ggt_icg[k];
+            } else {
                 let a = (d.u_g[k] + (i_cs - i_ct) * w_s * w_t + i_ws * om * w_t) / i_cg;
                 gimbal_free[k] = a;
                 rhs -= g * (i_cg * a);
-                m_reduction += g * g.transpose() * i_cg;
             }
             // Wheel equation: Ω̇ = b − sᵀω̇.
+            let mut c_ss = i_cs - i_ct;
             if !d.wheel_locked[k] {
                 let b = d.u_s[k] / i_ws - gd * w_t;
                 wheel_free[k] = b;
                 rhs -= s * (i_ws * b);
-                m_reduction += s * s.transpose() * i_ws;
+                c_ss -= i_ws;
             }
-            gs[k] = g;
+            add_sym_outer(&mut m, &s, c_ss);
             ss[k] = s;
         }
         // Eq. 1 gyroscopic term ω × (Jω + A_g I_cg γ̇ + A_s I_ws Ω).
-        rhs -= w.cross(&(j * w + h_cluster));
-        let m = j - m_reduction;
-        let omega_dot = solve_spd3(&m, &rhs);
+        rhs -= w.cross(&h);
+        let omega_dot = solve_sym3(&m, &rhs);
         let mut gamma_ddot = [0.0; N_UNITS];
         let mut wheel_accel = [0.0; N_UNITS];
         for k in 0..N_UNITS {
             if !d.gimbal_locked[k] {
-                gamma_ddot[k] = gimbal_free[k] - gs[k].dot(&omega_dot);
+                gamma_ddot[k] = gimbal_free[k] - self.units[k].gimbal_axis.dot(&omega_dot);
             }
             if !d.wheel_locked[k] {
                 wheel_accel[k] = wheel_free[k] - ss[k].dot(&omega_dot);
@@ -214,12 +215,40 @@ impl Cluster {
     }
 }
 
-/// Solves `M x = b` for a symmetric positive-definite 3×3 `M` by Cholesky, falling back to LU
-/// (never reached for physical inertias, kept so a bad configuration cannot panic).
+/// `m += c · s sᵀ`, filling the symmetric matrix without a full outer product.
 #[inline]
-fn solve_spd3(m: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    match m.cholesky() {
-        Some(c) => c.solve(b),
-        None => m.lu().solve(b).unwrap_or_else(|| Vector3::repeat(f64::NAN)),
-    }
+fn add_sym_outer(m: &mut Matrix3<f64>, s: &Vector3<f64>, c: f64) {
+    let (x, y, z) = (s.x * c, s.y * c, s.z * c);
+    m[(0, 0)] += x * s.x;
+    m[(1, 1)] += y * s.y;
+    m[(2, 2)] += z * s.z;
+    let (xy, xz, yz) = (x * s.y, x * s.z, y * s.z);
+    m[(0, 1)] += xy;
+    m[(1, 0)] += xy;
+    m[(0, 2)] += xz;
+    m[(2, 0)] += xz;
+    m[(1, 2)] += yz;
+    m[(2, 1)] += yz;
+}
+
+/// Solves `M x = b` for a symmetric 3×3 `M` by its adjugate (Cramer's rule): exact for the
+/// well-conditioned inertia matrices here and cheaper than a factorisation. A singular `M`
+/// (impossible for positive inertias) yields NaN, never a panic.
+#[inline]
+fn solve_sym3(m: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let (a, bb, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let c00 = d * f - e * e;
+    let c01 = c * e - bb * f;
+    let c02 = bb * e - c * d;
+    let c11 = a * f - c * c;
+    let c12 = bb * c - a * e;
+    let c22 = a * d - bb * bb;
+    let det = a * c00 + bb * c01 + c * c02;
+    let inv = 1.0 / det;
+    Vector3::new(
+        (c00 * b.x + c01 * b.y + c02 * b.z) * inv,
+        (c01 * b.x + c11 * b.y + c12 * b.z) * inv,
+        (c02 * b.x + c12 * b.y + c22 * b.z) * inv,
+    )
 }
