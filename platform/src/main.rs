@@ -26,7 +26,7 @@ enum Command {
         #[arg(long)]
         inputs: Option<PathBuf>,
         /// Simulated time [s]; default: the scenario's duration.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Output CSV; `-` for stdout.
         #[arg(long, default_value = "-")]

@@ -74,7 +74,11 @@ impl Scenario {
 
     pub fn parse(text: &str) -> Result<Scenario> {
         let f: ScenarioFile =
-            serde_json::from_str(text).map_err(|e| anyhow!("line {}, column {}: {e}", e.line(), e.column()))?;
+            serde_json::from_str(text).map_err(|e| {
+            let msg = e.to_string();
+            let msg = msg.split(" at line ").next().unwrap_or_default().to_string();
+            anyhow!("line {}, column {}: {msg}", e.line(), e.column())
+        })?;
         let _ = (&f.description, &f.generated_by, &f.inputs, &f.notes);
         if f.units.len() != N_UNITS {
             bail!("`units` has {} entries; the rig has {N_UNITS} VSCMGs", f.units.len());

@@ -214,7 +214,8 @@ impl Trcs {
             set_pressure: config.regulated_pressure_psi * PSI_TO_PA,
             dropout: config.regulator_dropout_psi * PSI_TO_PA,
         };
-        let c_star = characteristic_velocity(config.heat_capacity_ratio, config.gas_constant_j_kg_k, config.gas_temperature_k);
+        let c_star =
+            characteristic_velocity(config.heat_capacity_ratio, config.gas_constant_j_kg_k, config.gas_temperature_k);
         Ok(Trcs {
             config: config.clone(),
             thrusters,

@@ -59,5 +59,6 @@ impl Regulator {
 /// Characteristic velocity of a choked nozzle, `c* = √(γ R T₀) / (γ (2/(γ+1))^((γ+1)/(2(γ−1))))`
 /// (Sutton & Biblarz, Rocket Propulsion Elements, ch. 3), so that `ṁ = p_c A_t / c*`.
 pub fn characteristic_velocity(gamma: f64, gas_constant: f64, temperature: f64) -> f64 {
-    (gamma * gas_constant * temperature).sqrt() / (gamma * (2.0 / (gamma + 1.0)).powf((gamma + 1.0) / (2.0 * (gamma - 1.0))))
+    (gamma * gas_constant * temperature).sqrt()
+        / (gamma * (2.0 / (gamma + 1.0)).powf((gamma + 1.0) / (2.0 * (gamma - 1.0))))
 }
