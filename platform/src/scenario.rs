@@ -185,10 +185,10 @@ impl InputTable {
             }
             if let Some(c) = t_col {
                 let t = num(c, "t")?;
-                if let Some(&prev) = table.t.last() {
-                    if t <= prev {
-                        bail!("line {line}: `t` = {t} does not increase (previous {prev})");
-                    }
+                if let Some(&prev) = table.t.last()
+                    && t <= prev
+                {
+                    bail!("line {line}: `t` = {t} does not increase (previous {prev})");
                 }
                 table.t.push(t);
             }
@@ -273,10 +273,11 @@ pub fn run_plant(sc: &Scenario, inputs: &InputTable, duration_s: f64, every: usi
     writeln!(out, "{}", header())?;
     let mut err = None;
     simulate(sc, inputs, duration_s, |k, t, x| {
-        if err.is_none() && k % every == 0 {
-            if let Err(e) = writeln!(out, "{}", row(&sc.cluster, t, x)) {
-                err = Some(e);
-            }
+        if err.is_none()
+            && k % every == 0
+            && let Err(e) = writeln!(out, "{}", row(&sc.cluster, t, x))
+        {
+            err = Some(e);
         }
     });
     if let Some(e) = err {

@@ -1,1 +1,702 @@
-//! (being written)
+//! The wheel drive: PWM amplifier and DC motor of each VSCMG wheel, paper "Wheel Motor Modeling"
+//! (Figs 8–9), with the dead-zone and current loop of "Open-loop model validation", friction
+//! ([`super::friction`], Table 3) and braking ([`super::braking`]).
+//!
+//! Chain for one unit, each sub-step `h` of the plant:
+//!
+//! ```text
+//! T_cmd (DAC, N m) ─ dead-zone T_dz ─ i_c = T/k1, |i_c| ≤ T_max/k1 ─ speed limit ─┐
+//!   V = sat_Vbus(K_p (i_c − i_a))            (the paper's "equivalent proportional block")
+//!   L_a di_a/dt = V − R_a i_a − k2 Ω         (Fig. 8)
+//!   T_m = k1 i_a                             (Fig. 8)
+//!   u_s = T_m + T_f + T_b = I_w Ω̇            (Fig. 8 free body; T_f, T_b from their modules)
+//! ```
+//!
+//! The closed current loop is far faster than `h`, so [`WheelDrive::update_electrics`] solves the
+//! piecewise-linear armature equation exactly over `h` with Ω frozen (see [`CurrentLoop::step`])
+//! and keeps the sub-step's mean torque. Stiction is a per-wheel `stuck` flag: while stuck the
+//! plant imposes Ω̇ = 0 (the paper's "Ω = 0, |T_m| ≤ T_s0" branch); [`WheelDrive::after_substep`]
+//! sticks a wheel whose speed crossed zero and frees one whose motor torque beats the break-away.
+//!
+//! Call order per sub-step: `update_electrics` (once, Ω at the sub-step start), `wheel_torque`
+//! (at each RK4 stage, with the stage's Ω), `after_substep` (once, with Ω before and after).
+
+use super::braking::{BrakingConfig, braking_torque};
+use super::cluster::N_UNITS;
+use super::effects::Effects;
+use super::friction::{Friction, FrictionConfig};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// `[wheel_drive]`: amplifier and motor constants, and the friction and braking sub-tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelDriveConfig {
+    /// Wheel speed limit [rpm].
+    pub max_rpm: f64,
+    /// Peak motor torque [N m]; sets the current limit `T_max / k1`.
+    pub max_torque_nm: f64,
+    /// `k1` [N m/A].
+    pub torque_constant_nm_per_a: f64,
+    /// `k2` [V/(rad/s)].
+    pub back_emf_constant_v_s_per_rad: f64,
+    /// `R_a` [Ω].
+    pub armature_resistance_ohm: f64,
+    /// `L_a` [H].
+    pub armature_inductance_h: f64,
+    /// `K_p` of the equivalent proportional current controller [V/A].
+    pub current_loop_gain_v_per_a: f64,
+    /// Amplifier bus voltage, the clamp on `V` [V].
+    pub bus_voltage_v: f64,
+    /// `T_dz` per unit [N m].
+    pub dead_zone_nm: [f64; N_UNITS],
+    pub friction: FrictionConfig,
+    pub braking: BrakingConfig,
+}
+
+impl WheelDriveConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("wheel_drive.max_rpm", self.max_rpm),
+            ("wheel_drive.max_torque_nm", self.max_torque_nm),
+            ("wheel_drive.torque_constant_nm_per_a", self.torque_constant_nm_per_a),
+            ("wheel_drive.back_emf_constant_v_s_per_rad", self.back_emf_constant_v_s_per_rad),
+            ("wheel_drive.armature_resistance_ohm", self.armature_resistance_ohm),
+            ("wheel_drive.armature_inductance_h", self.armature_inductance_h),
+            ("wheel_drive.current_loop_gain_v_per_a", self.current_loop_gain_v_per_a),
+            ("wheel_drive.bus_voltage_v", self.bus_voltage_v),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{key}: must be finite and > 0, got {v}"));
+            }
+        }
+        if let Some(v) = self.dead_zone_nm.iter().find(|v| !(v.is_finite() && **v >= 0.0 && **v < self.max_torque_nm)) {
+            return Err(format!("wheel_drive.dead_zone_nm: values must be in [0, max_torque_nm), got {v}"));
+        }
+        // The current loop must keep control at full speed and peak current (paper: it "forces the
+        // current on the coil to follow the current command while rejecting the back-EMF voltage").
+        let need = self.back_emf_constant_v_s_per_rad * self.max_rpm * PI / 30.0
+            + self.armature_resistance_ohm * self.max_torque_nm / self.torque_constant_nm_per_a;
+        if need >= self.bus_voltage_v {
+            return Err(format!(
+                "wheel_drive.bus_voltage_v: {} V leaves no headroom: back-EMF at max_rpm plus R_a at peak current need {need:.2} V",
+                self.bus_voltage_v
+            ));
+        }
+        self.friction.validate()?;
+        self.braking.validate()
+    }
+}
+
+/// The armature circuit behind the equivalent proportional current controller (Figs 8–9):
+/// `L_a di_a/dt = sat_Vbus(K_p (i_c − i_a)) − R_a i_a − k2 Ω`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurrentLoop {
+    /// `k2` [V/(rad/s)].
+    pub back_emf: f64,
+    /// `R_a` [Ω].
+    pub resistance: f64,
+    /// `L_a` [H].
+    pub inductance: f64,
+    /// `K_p` [V/A].
+    pub gain: f64,
+    /// Bus voltage [V].
+    pub bus_voltage: f64,
+}
+
+/// Which piece of the voltage clamp the armature is on.
+#[derive(Clone, Copy, PartialEq)]
+enum Clamp {
+    /// `V = +V_bus` (current far below command).
+    High,
+    /// `V = K_p (i_c − i_a)`.
+    Linear,
+    /// `V = −V_bus`.
+    Low,
+}
+
+impl CurrentLoop {
+    /// `di_a/dt` (Fig. 8 with the proportional block of Fig. 9), for reference integrations.
+    #[inline]
+    pub fn derivative(&self, i_a: f64, i_c: f64, omega: f64) -> f64 {
+        let v = (self.gain * (i_c - i_a)).clamp(-self.bus_voltage, self.bus_voltage);
+        (v - self.resistance * i_a - self.back_emf * omega) / self.inductance
+    }
+
+    /// Exact solution over `h` with `i_c` and Ω frozen: returns `(i_a(h), mean of i_a over h)`.
+    ///
+    /// On each piece of the clamp the equation is linear, `di/dt = a (i_∞ − i)`, solved by an
+    /// exponential; the right-hand side is continuous and strictly decreasing in `i`, so the
+    /// current moves monotonically towards its one equilibrium and crosses at most two clamp
+    /// boundaries (`i_c ∓ V_bus/K_p`).
+    pub fn step(&self, i0: f64, i_c: f64, omega: f64, h: f64) -> (f64, f64) {
+        if !(h > 0.0 && i0.is_finite() && i_c.is_finite() && omega.is_finite()) {
+            return (i0, i0);
+        }
+        let band = self.bus_voltage / self.gain;
+        let (lo_b, hi_b) = (i_c - band, i_c + band);
+        let emf = self.back_emf * omega;
+        let mut region = if i0 < lo_b {
+            Clamp::High
+        } else if i0 > hi_b {
+            Clamp::Low
+        } else {
+            Clamp::Linear
+        };
+        let (mut i, mut t_left, mut area) = (i0, h, 0.0);
+        const PIECES: usize = 3;
+        for pass in 0..PIECES {
+            let (a, i_inf) = match region {
+                Clamp::High => (self.resistance / self.inductance, (self.bus_voltage - emf) / self.resistance),
+                Clamp::Low => (self.resistance / self.inductance, (-self.bus_voltage - emf) / self.resistance),
+                Clamp::Linear => {
+                    let g = self.gain + self.resistance;
+                    (g / self.inductance, (self.gain * i_c - emf) / g)
+                }
+            };
+            // The boundary this piece's trajectory reaches, if any (never on the last piece, so
+            // rounding at a boundary cannot leave time unspent).
+            let exit = match region {
+                _ if pass + 1 == PIECES => None,
+                Clamp::High if i_inf > lo_b => Some((lo_b, Clamp::Linear)),
+                Clamp::Low if i_inf < hi_b => Some((hi_b, Clamp::Linear)),
+                Clamp::Linear if i_inf < lo_b => Some((lo_b, Clamp::High)),
+                Clamp::Linear if i_inf > hi_b => Some((hi_b, Clamp::Low)),
+                _ => None,
+            };
+            if let Some((b, next)) = exit {
+                let t_b = ((i - i_inf) / (b - i_inf)).ln() / a;
+                if t_b < t_left {
+                    area += Self::segment_area(i, i_inf, a, t_b);
+                    i = b;
+                    t_left -= t_b;
+                    region = next;
+                    continue;
+                }
+            }
+            area += Self::segment_area(i, i_inf, a, t_left);
+            i = i_inf + (i - i_inf) * (-a * t_left).exp();
+            break;
+        }
+        (i, area / h)
+    }
+
+    /// `∫₀ᵗ (i_∞ + (i − i_∞) e^{−a s}) ds`.
+    #[inline]
+    fn segment_area(i: f64, i_inf: f64, a: f64, t: f64) -> f64 {
+        i_inf * t - (i - i_inf) * (-a * t).exp_m1() / a
+    }
+}
+
+/// Electrical and stiction state of one wheel drive.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WheelDriveState {
+    /// Armature current `i_a` at the end of the last update [A].
+    pub current_a: f64,
+    /// Current command `i_c` of the last update [A] (after dead-zone and limits).
+    pub current_cmd_a: f64,
+    /// Motor torque `T_m = k1 i_a`, mean over the last sub-step [N m].
+    pub motor_torque_nm: f64,
+    /// The wheel is held by stiction (Ω = 0 and `|T_m|` within the break-away).
+    pub stuck: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct UnitDrive {
+    dead_zone: f64,
+    friction: Friction,
+    /// `k_b`, zero when the braking effect is off.
+    braking: f64,
+}
+
+/// The four wheel drives with their parameters and effect switches, ready to step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WheelDrive {
+    torque_constant: f64,
+    max_current: f64,
+    max_speed: f64,
+    current_loop: CurrentLoop,
+    dead_zone_on: bool,
+    electrics_on: bool,
+    speed_limit_on: bool,
+    units: [UnitDrive; N_UNITS],
+}
+
+impl WheelDrive {
+    /// Validates `cfg` and applies the switches dead_zone, motor_electrics, coulomb_friction,
+    /// viscous_friction, stribeck_friction, braking_torque, wheel_speed_limit.
+    pub fn new(cfg: &WheelDriveConfig, effects: &Effects) -> Result<WheelDrive, String> {
+        cfg.validate()?;
+        let units = std::array::from_fn(|k| UnitDrive {
+            dead_zone: cfg.dead_zone_nm[k],
+            friction: Friction::for_unit(&cfg.friction, k, effects),
+            braking: if effects.braking_torque { cfg.braking.coefficient_nm_s_per_rad[k] } else { 0.0 },
+        });
+        Ok(WheelDrive {
+            torque_constant: cfg.torque_constant_nm_per_a,
+            max_current: cfg.max_torque_nm / cfg.torque_constant_nm_per_a,
+            max_speed: cfg.max_rpm * PI / 30.0,
+            current_loop: CurrentLoop {
+                back_emf: cfg.back_emf_constant_v_s_per_rad,
+                resistance: cfg.armature_resistance_ohm,
+                inductance: cfg.armature_inductance_h,
+                gain: cfg.current_loop_gain_v_per_a,
+                bus_voltage: cfg.bus_voltage_v,
+            },
+            dead_zone_on: effects.dead_zone,
+            electrics_on: effects.motor_electrics,
+            speed_limit_on: effects.wheel_speed_limit,
+            units,
+        })
+    }
+
+    /// `k1` [N m/A].
+    pub fn torque_constant(&self) -> f64 {
+        self.torque_constant
+    }
+    /// Wheel speed limit [rad/s].
+    pub fn max_speed(&self) -> f64 {
+        self.max_speed
+    }
+    /// `T_dz` of `unit` [N m] (the configured level, whether or not the effect is on).
+    pub fn dead_zone(&self, unit: usize) -> f64 {
+        self.units[unit].dead_zone
+    }
+    /// Friction of `unit`, switched-off terms zeroed.
+    pub fn friction(&self, unit: usize) -> &Friction {
+        &self.units[unit].friction
+    }
+    /// `k_b` of `unit`, zero when braking is off.
+    pub fn braking_coefficient(&self, unit: usize) -> f64 {
+        self.units[unit].braking
+    }
+    pub fn current_loop(&self) -> &CurrentLoop {
+        &self.current_loop
+    }
+
+    /// The amplifier's current command `i_c` [A] for torque command `torque_cmd` [N m]: dead-zone
+    /// (`T − sign(T) T_dz` outside `|T| ≤ T_dz`, zero inside: so that `T_s0 = k1 (T_a − T_dz)`,
+    /// "Friction modeling"), scaled by `1/k1`, clamped to the peak current, and cut when it would
+    /// drive the wheel beyond the speed limit. A non-finite command counts as zero.
+    pub fn current_command(&self, unit: usize, torque_cmd: f64, wheel_speed: f64) -> f64 {
+        let mut t = if torque_cmd.is_finite() { torque_cmd } else { 0.0 };
+        if self.dead_zone_on {
+            let dz = self.units[unit].dead_zone;
+            t = if t.abs() <= dz { 0.0 } else { t - t.signum() * dz };
+        }
+        let i_c = (t / self.torque_constant).clamp(-self.max_current, self.max_current);
+        if self.speed_limit_on && wheel_speed.abs() >= self.max_speed && i_c * wheel_speed > 0.0 { 0.0 } else { i_c }
+    }
+
+    /// Updates the amplifier and armature of `unit` over a sub-step `h` [s] with the wheel speed
+    /// frozen at `wheel_speed` [rad/s]: sets `i_c`, `i_a` and the mean motor torque `T_m`. With
+    /// motor_electrics off, `i_a = i_c` and `T_m = k1 i_c` (the command after dead-zone and limits).
+    pub fn update_electrics(&self, unit: usize, st: &mut WheelDriveState, torque_cmd: f64, wheel_speed: f64, h: f64) {
+        let i_c = self.current_command(unit, torque_cmd, wheel_speed);
+        st.current_cmd_a = i_c;
+        if self.electrics_on {
+            let (i_end, i_mean) = self.current_loop.step(st.current_a, i_c, wheel_speed, h);
+            st.current_a = i_end;
+            st.motor_torque_nm = self.torque_constant * i_mean;
+        } else {
+            st.current_a = i_c;
+            st.motor_torque_nm = self.torque_constant * i_c;
+        }
+    }
+
+    /// Net wheel torque `u_s = T_m + T_f + T_b` [N m] at wheel speed `wheel_speed` (an RK4 stage's
+    /// Ω), and whether the wheel is locked by stiction (then the plant imposes Ω̇ = 0 and `u_s`,
+    /// returned as the paper's `T_m + T_f = 0`, becomes the constraint torque).
+    ///
+    /// The stiction test uses the paper's criterion `|T_m| ≤ T_s0`; it ignores the small inertial
+    /// coupling torque `I_ws (sᵀω̇ + γ̇ ω_t)` a moving platform adds to the wheel's equation.
+    #[inline]
+    pub fn wheel_torque(&self, unit: usize, st: &WheelDriveState, wheel_speed: f64) -> (f64, bool) {
+        let u = &self.units[unit];
+        let t_m = st.motor_torque_nm;
+        if st.stuck || wheel_speed == 0.0 {
+            let (t_f, stuck) = u.friction.torque(0.0, t_m);
+            return if stuck { (0.0, true) } else { (t_m + t_f, false) };
+        }
+        let t_b = braking_torque(u.braking, st.current_cmd_a, wheel_speed);
+        (t_m + u.friction.sliding(wheel_speed) + t_b, false)
+    }
+
+    /// Stiction bookkeeping after a sub-step that took the wheel speed from `speed_before` to
+    /// `*speed`: a wheel whose speed reached or crossed zero with `|T_m|` within the break-away is
+    /// stopped (`*speed = 0`) and stuck; a stuck wheel whose `|T_m|` exceeds it is freed.
+    pub fn after_substep(&self, unit: usize, st: &mut WheelDriveState, speed_before: f64, speed: &mut f64) {
+        let limit = self.units[unit].friction.breakaway();
+        let holds = limit > 0.0 && st.motor_torque_nm.abs() <= limit;
+        let crossed = *speed == 0.0 || speed_before.signum() != speed.signum();
+        if st.stuck || speed_before == 0.0 {
+            st.stuck = holds;
+        } else if crossed && holds {
+            st.stuck = true;
+        }
+        if st.stuck {
+            *speed = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Wheel spin inertia `I_ws = 1.76 / (4000 π/30)` [kg m²] (paper: 1.76 N m s at 4000 rpm).
+    const I_WS: f64 = 4.2e-3;
+    /// The plant's default sub-step [s].
+    const H: f64 = 0.5e-3;
+    /// The control period, the sampling of recorded signals [s] (200 Hz).
+    const DT: f64 = 5e-3;
+    const TABLE3: [(f64, f64); N_UNITS] = [(6.67e-3, 1.02e-4), (1.42e-3, 1.03e-4), (1.91e-3, 0.92e-4), (1.02e-3, 0.99e-4)];
+
+    #[derive(serde::Deserialize)]
+    struct Fragment {
+        wheel_drive: WheelDriveConfig,
+    }
+
+    fn config() -> WheelDriveConfig {
+        let text = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/fragments/drives.toml"));
+        toml::from_str::<Fragment>(text).unwrap().wheel_drive
+    }
+
+    fn drive(effects: Effects) -> WheelDrive {
+        WheelDrive::new(&config(), &effects).unwrap()
+    }
+
+    /// One wheel on a platform held still: `I_ws Ω̇ = u_s`, RK4 per sub-step as the plant does.
+    struct Wheel<'a> {
+        drive: &'a WheelDrive,
+        unit: usize,
+        st: WheelDriveState,
+        omega: f64,
+    }
+
+    impl<'a> Wheel<'a> {
+        fn new(drive: &'a WheelDrive, unit: usize, omega: f64) -> Self {
+            Wheel { drive, unit, st: WheelDriveState::default(), omega }
+        }
+        /// One sub-step; returns whether the wheel was locked during it.
+        fn step(&mut self, cmd: f64, h: f64) -> bool {
+            let (d, k) = (self.drive, self.unit);
+            d.update_electrics(k, &mut self.st, cmd, self.omega, h);
+            let st = self.st;
+            let f = |om: f64| {
+                let (u, locked) = d.wheel_torque(k, &st, om);
+                (if locked { 0.0 } else { u / I_WS }, locked)
+            };
+            let before = self.omega;
+            let (k1, locked) = f(before);
+            let (k2, _) = f(before + 0.5 * h * k1);
+            let (k3, _) = f(before + 0.5 * h * k2);
+            let (k4, _) = f(before + h * k3);
+            self.omega = before + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            d.after_substep(k, &mut self.st, before, &mut self.omega);
+            locked
+        }
+        /// Runs `steps` sub-steps at a constant command.
+        fn run(&mut self, cmd: f64, steps: usize) {
+            for _ in 0..steps {
+                self.step(cmd, H);
+            }
+        }
+    }
+
+    /// Paper "Friction modeling": ramp the torque command slowly from zero until the wheel starts
+    /// to rotate; `T_a` is the command at the verge of rotation, `T_s0 = k1 (T_a − T_dz)`. The
+    /// paper's commands are in current units (k1 turns them into torque); ours are already torque,
+    /// so the same identification reads `T_s0 = T_a − T_dz` with both in N m.
+    fn breakaway_identification(d: &WheelDrive, unit: usize, ramp_nm_per_s: f64) -> f64 {
+        let mut w = Wheel::new(d, unit, 0.0);
+        let mut t = 0.0;
+        loop {
+            let cmd = ramp_nm_per_s * t;
+            if !w.step(cmd, H) {
+                return cmd - d.dead_zone(unit);
+            }
+            t += H;
+            assert!(t < 100.0, "unit {unit} never broke away");
+        }
+    }
+
+    /// Paper "Friction modeling", Fig. 11: spin the wheel up, cut the command, record Ω at the
+    /// control period, friction torque `= −I_ws Ω̇` (central differences) against Ω; the regressed
+    /// line's slope is `b`, its intercept the Coulomb friction. Returns (Coulomb, b, points used).
+    fn coast_down_identification(d: &WheelDrive, unit: usize, spin_cmd_nm: f64, spin_rpm: f64) -> (f64, f64, usize) {
+        let mut w = Wheel::new(d, unit, 0.0);
+        let per_sample = (DT / H).round() as usize;
+        let omega0 = spin_rpm * PI / 30.0;
+        while w.omega < omega0 {
+            w.run(spin_cmd_nm, per_sample);
+        }
+        let mut samples = vec![w.omega];
+        while !w.st.stuck {
+            w.run(0.0, per_sample);
+            samples.push(w.omega);
+        }
+        let (lo, hi) = (0.05 * samples[0], 0.95 * samples[0]);
+        let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for k in 1..samples.len() - 1 {
+            let om = samples[k];
+            if om < lo || om > hi {
+                continue;
+            }
+            let t_f = -I_WS * (samples[k + 1] - samples[k - 1]) / (2.0 * DT);
+            n += 1.0;
+            sx += om;
+            sy += t_f;
+            sxx += om * om;
+            sxy += om * t_f;
+        }
+        let slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+        let intercept = (sy - slope * sx) / n;
+        (intercept, slope, n as usize)
+    }
+
+    #[test]
+    fn fragment_is_valid() {
+        let cfg = config();
+        cfg.validate().unwrap();
+        let d = drive(Effects::ALL);
+        let i_max = cfg.max_torque_nm / cfg.torque_constant_nm_per_a;
+        let emf = cfg.back_emf_constant_v_s_per_rad * d.max_speed();
+        println!(
+            "peak current {i_max:.3} A, back-EMF at {} rpm {emf:.2} V, R_a i_max {:.2} V, bus {} V",
+            cfg.max_rpm,
+            cfg.armature_resistance_ohm * i_max,
+            cfg.bus_voltage_v
+        );
+        // 1.76 N m s at 4000 rpm gives the test's I_ws.
+        assert!((1.76 / d.max_speed() - I_WS).abs() / I_WS < 0.01);
+    }
+
+    #[test]
+    fn validate_rejects_bad_values_naming_the_key() {
+        let mut cfg = config();
+        cfg.armature_inductance_h = -1.0;
+        let e = cfg.validate().unwrap_err();
+        println!("{e}");
+        assert!(e.contains("armature_inductance_h"));
+        let mut cfg = config();
+        cfg.bus_voltage_v = 30.0;
+        let e = cfg.validate().unwrap_err();
+        println!("{e}");
+        assert!(e.contains("bus_voltage_v"));
+        let mut cfg = config();
+        cfg.dead_zone_nm[1] = 1.0;
+        assert!(cfg.validate().unwrap_err().contains("dead_zone_nm"));
+        let mut cfg = config();
+        cfg.friction.coulomb_nm[3] = f64::INFINITY;
+        assert!(cfg.validate().unwrap_err().contains("coulomb_nm"));
+        assert!(WheelDrive::new(&cfg, &Effects::ALL).is_err());
+    }
+
+    /// Table 3 recovered by the paper's two identification procedures, run on the model.
+    #[test]
+    fn identification_recovers_table_3() {
+        let d = drive(Effects::ALL);
+        println!("unit | T_s0 break-away | T_s0 coast-down | Table 3 T_s0 | b coast-down | Table 3 b | points");
+        for (unit, &(coulomb, viscous)) in TABLE3.iter().enumerate() {
+            let t_s0_break = breakaway_identification(&d, unit, 2.0e-3);
+            let (t_s0_coast, b, n) = coast_down_identification(&d, unit, 0.2, 3500.0);
+            println!(
+                "CMG#{} | {t_s0_break:.4e} ({:+.2}%) | {t_s0_coast:.4e} ({:+.2}%) | {coulomb:.3e} | {b:.4e} ({:+.2}%) | {viscous:.3e} | {n}",
+                unit + 1,
+                100.0 * (t_s0_break / coulomb - 1.0),
+                100.0 * (t_s0_coast / coulomb - 1.0),
+                100.0 * (b / viscous - 1.0)
+            );
+            assert!((t_s0_break / coulomb - 1.0).abs() < 0.05);
+            assert!((t_s0_coast / coulomb - 1.0).abs() < 0.05);
+            assert!((b / viscous - 1.0).abs() < 0.05);
+        }
+    }
+
+    /// A coast-down ends with the wheel stuck at exactly zero speed, and stays there.
+    #[test]
+    fn coasting_wheel_sticks_at_zero() {
+        let d = drive(Effects::ALL);
+        let mut w = Wheel::new(&d, 0, 20.0);
+        let mut steps = 0;
+        while !w.st.stuck {
+            w.run(0.0, 1);
+            steps += 1;
+            assert!(w.omega >= 0.0, "speed overshot zero: {}", w.omega);
+        }
+        w.run(1.0e-3, 2000);
+        println!("stuck after {:.3} s; 1 s later at a 1e-3 N m command: Omega = {}", steps as f64 * H, w.omega);
+        assert!(w.st.stuck && w.omega == 0.0);
+        // Without Coulomb friction there is no stiction: the viscous decay never locks.
+        let mut fx = Effects::ALL;
+        fx.coulomb_friction = false;
+        let d = drive(fx);
+        let mut w = Wheel::new(&d, 0, 20.0);
+        w.run(0.0, 20_000);
+        println!("no Coulomb: after 10 s Omega = {:.4} rad/s, stuck = {}", w.omega, w.st.stuck);
+        assert!(w.omega > 0.0 && !w.st.stuck);
+    }
+
+    /// Braking (decelerating form): a command opposing the speed decelerates faster than the same
+    /// command with the braking torque switched off, by `k_b Ω`.
+    #[test]
+    fn braking_decelerates_opposing_commands() {
+        let omega0 = 2000.0 * PI / 30.0;
+        let cmd = -0.05;
+        let steps = (0.1 / H) as usize;
+        let mut off = Effects::ALL;
+        off.braking_torque = false;
+        let (d_on, d_off) = (drive(Effects::ALL), drive(off));
+        let decel = |d: &WheelDrive, cmd: f64| {
+            let mut w = Wheel::new(d, 0, omega0);
+            w.run(cmd, steps);
+            (w.omega - omega0) / (steps as f64 * H)
+        };
+        let (a_on, a_off) = (decel(&d_on, cmd), decel(&d_off, cmd));
+        let k_b = d_on.braking_coefficient(0);
+        // Expected extra deceleration k_b Ω / I_ws at the interval's mean speed.
+        let mean_speed = omega0 + 0.5 * a_on * 0.1;
+        let expected_extra = -k_b * mean_speed / I_WS;
+        println!(
+            "2000 rpm, command {cmd} N m: dOmega/dt with braking {a_on:.2} rad/s2, without {a_off:.2}; extra {:.2}, expected -k_b*Omega/I_ws = {expected_extra:.2}",
+            a_on - a_off
+        );
+        assert!(a_on < a_off && a_off < 0.0);
+        assert!(((a_on - a_off) / expected_extra - 1.0).abs() < 0.03);
+        // A command in the direction of motion is not braked.
+        let (b_on, b_off) = (decel(&d_on, 0.05), decel(&d_off, 0.05));
+        println!("command +0.05 N m: {b_on:.4} vs {b_off:.4} rad/s2");
+        assert_eq!(b_on, b_off);
+    }
+
+    /// The exact electrical update agrees with a fine-step RK4 integration of Fig. 8–9's equation,
+    /// on steps that hit the voltage clamp, cross both clamp boundaries, or lack voltage.
+    #[test]
+    fn exact_electrical_update_matches_fine_integration() {
+        let d = drive(Effects::ALL);
+        let cl = *d.current_loop();
+        let i_max = d.current_command(0, 1.0, 0.0);
+        // (i0, i_c, Omega): step up at rest, step up at 4000 rpm, reversal at 4000 rpm, small step,
+        // reversal at -4000 rpm, and an over-speed where the bus cannot hold the command.
+        let w_max = d.max_speed();
+        let cases = [
+            (0.0, i_max, 0.0),
+            (0.0, i_max, w_max),
+            (i_max, -i_max, w_max),
+            (0.1, 0.12, 100.0),
+            (-i_max, i_max, -w_max),
+            (0.0, i_max, 1.4 * w_max),
+        ];
+        let fine = 1.0e-9;
+        for (i0, i_c, om) in cases {
+            let (i_end, i_mean) = cl.step(i0, i_c, om, H);
+            let n = (H / fine).round() as usize;
+            let (mut i, mut area) = (i0, 0.0);
+            for _ in 0..n {
+                let f = |x: f64| cl.derivative(x, i_c, om);
+                let k1 = f(i);
+                let k2 = f(i + 0.5 * fine * k1);
+                let k3 = f(i + 0.5 * fine * k2);
+                let k4 = f(i + fine * k3);
+                let next = i + fine / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                area += 0.5 * (i + next) * fine;
+                i = next;
+            }
+            println!(
+                "i0 {i0:+.3} A, i_c {i_c:+.3} A, Omega {om:+.1}: end {i_end:+.6} vs {i:+.6} A, mean {i_mean:+.6} vs {:+.6} A",
+                area / H
+            );
+            assert!((i_end - i).abs() < 1e-6);
+            assert!((i_mean - area / H).abs() < 1e-5);
+        }
+    }
+
+    /// The proportional current loop rejects back-EMF: steady current error small at full speed.
+    #[test]
+    fn current_loop_rejects_back_emf() {
+        let d = drive(Effects::ALL);
+        let cl = *d.current_loop();
+        let i_c = d.current_command(0, 0.25, 0.0);
+        let (i_end, _) = cl.step(0.0, i_c, d.max_speed() * 0.999, 10.0 * H);
+        let err = (i_c - i_end) / i_c;
+        let b_emf = d.torque_constant() * cl.back_emf / (cl.gain + cl.resistance);
+        println!("at 4000 rpm: i_c {i_c:.4} A, i_a {i_end:.4} A, error {:.3}%; residual EMF damping {b_emf:.2e} N m s/rad", 100.0 * err);
+        assert!(err > 0.0 && err < 1e-3);
+        assert!(b_emf < 0.01 * TABLE3.iter().map(|t| t.1).fold(f64::INFINITY, f64::min));
+    }
+
+    /// Dead-zone: commands inside `|T| ≤ T_dz` give no torque; outside, `T − sign(T) T_dz`.
+    #[test]
+    fn dead_zone_swallows_small_commands() {
+        let d = drive(Effects::ALL);
+        let dz = d.dead_zone(1);
+        for cmd in [0.5 * dz, -0.5 * dz, 0.99 * dz, -dz] {
+            let mut w = Wheel::new(&d, 1, 0.0);
+            w.run(cmd, 400);
+            println!("command {cmd:+.2e} N m (T_dz {dz:.1e}): T_m = {:.2e}, Omega = {}", w.st.motor_torque_nm, w.omega);
+            assert!(w.st.motor_torque_nm == 0.0 && w.omega == 0.0 && w.st.stuck);
+        }
+        // A spinning wheel with a command inside the dead-zone coasts exactly as with none (no
+        // braking either: the current command is zero).
+        let (mut a, mut b) = (Wheel::new(&d, 1, 100.0), Wheel::new(&d, 1, 100.0));
+        a.run(-0.9 * dz, 1000);
+        b.run(0.0, 1000);
+        println!("coasting 0.5 s from 100 rad/s: {} (command -0.9 T_dz) vs {} (none)", a.omega, b.omega);
+        assert_eq!(a.omega, b.omega);
+        let mut st = WheelDriveState::default();
+        d.update_electrics(1, &mut st, 0.05, 0.0, H);
+        println!("command 0.05 N m: T_m = {:.5} N m, expected {:.5}", st.motor_torque_nm, 0.05 - dz);
+        assert!((st.motor_torque_nm - (0.05 - dz)).abs() < 1e-3 * 0.05);
+        let mut fx = Effects::ALL;
+        fx.dead_zone = false;
+        let d = drive(fx);
+        let mut st = WheelDriveState::default();
+        d.update_electrics(1, &mut st, 0.5 * dz, 0.0, H);
+        println!("dead-zone off, command {:.1e}: T_m = {:.4e}", 0.5 * dz, st.motor_torque_nm);
+        assert!((st.motor_torque_nm / (0.5 * dz) - 1.0).abs() < 1e-3);
+    }
+
+    /// With motor_electrics and dead_zone off the motor torque is the command exactly.
+    #[test]
+    fn electrics_off_gives_the_command() {
+        let mut fx = Effects::ALL;
+        fx.motor_electrics = false;
+        fx.dead_zone = false;
+        let d = drive(fx);
+        let mut st = WheelDriveState::default();
+        for cmd in [0.1234, -0.2, 1.0e-4] {
+            d.update_electrics(2, &mut st, cmd, 300.0, H);
+            println!("command {cmd} N m: T_m = {}", st.motor_torque_nm);
+            assert!((st.motor_torque_nm - cmd).abs() < 1e-15);
+        }
+        d.update_electrics(2, &mut st, 1.0, 300.0, H);
+        println!("command 1 N m: T_m = {} (peak torque)", st.motor_torque_nm);
+        assert!((st.motor_torque_nm - 0.283).abs() < 1e-12);
+        d.update_electrics(2, &mut st, f64::NAN, 300.0, H);
+        assert_eq!(st.motor_torque_nm, 0.0);
+    }
+
+    /// The amplifier does not drive the wheel beyond 4000 rpm; with the limit off it would.
+    #[test]
+    fn speed_limit_holds_4000_rpm() {
+        let d = drive(Effects::ALL);
+        let mut w = Wheel::new(&d, 3, 3900.0 * PI / 30.0);
+        let mut peak: f64 = 0.0;
+        for _ in 0..8000 {
+            w.step(0.283, H);
+            peak = peak.max(w.omega);
+        }
+        let rpm = |x: f64| x * 30.0 / PI;
+        println!("full torque for 4 s from 3900 rpm: peak {:.3} rpm, final {:.3} rpm", rpm(peak), rpm(w.omega));
+        assert!(rpm(peak) < 4000.5 && rpm(w.omega) > 3999.0);
+        let mut fx = Effects::ALL;
+        fx.wheel_speed_limit = false;
+        let d = drive(fx);
+        let mut w = Wheel::new(&d, 3, 3900.0 * PI / 30.0);
+        w.run(0.283, 8000);
+        println!("limit off: final {:.1} rpm", rpm(w.omega));
+        assert!(rpm(w.omega) > 4100.0);
+    }
+}

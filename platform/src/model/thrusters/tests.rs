@@ -45,7 +45,8 @@ fn group_torque(t: &Trcs, group: &[usize]) -> Vector3<f64> {
 fn fragment_validates_and_bad_values_are_rejected() {
     let cfg = config();
     cfg.validate().unwrap();
-    let bad: [(&str, fn(&mut TrcsConfig)); 8] = [
+    type Spoil = fn(&mut TrcsConfig);
+    let bad: [(&str, Spoil); 8] = [
         ("set_level[3]", |c| c.set_level[3] = 1.5),
         ("thrust_ref_n", |c| c.thrust_ref_n = f64::NAN),
         ("force_direction[5]", |c| c.force_direction[5] = [0.0, 2.0, 0.0]),
