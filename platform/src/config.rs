@@ -7,6 +7,11 @@
 use crate::model::air_bearing::AirBearingConfig;
 use crate::model::cluster::{Cluster, N_UNITS, Unit};
 use crate::model::effects::Effects;
+use crate::model::gimbal_servo::GimbalServoConfig;
+use crate::model::thrusters::TrcsConfig;
+use crate::model::wheel_drive::WheelDriveConfig;
+use crate::sensors::SensorsConfig;
+use crate::sensors::daq::DaqConfig;
 use anyhow::{Context, Result, anyhow};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -58,6 +63,11 @@ pub struct RigConfig {
     pub platform: PlatformConfig,
     pub air_bearing: AirBearingConfig,
     pub vscmg: Vec<VscmgUnitConfig>,
+    pub wheel_drive: WheelDriveConfig,
+    pub gimbal_servo: GimbalServoConfig,
+    pub thrusters: TrcsConfig,
+    pub daq: DaqConfig,
+    pub sensors: SensorsConfig,
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -113,7 +123,12 @@ impl RigConfig {
         if self.vscmg.len() != N_UNITS {
             return Err(format!("[[vscmg]] has {} units; the rig has {N_UNITS}", self.vscmg.len()));
         }
-        self.cluster().check_axes().map_err(|e| format!("[[vscmg]] {e}"))
+        self.cluster().check_axes().map_err(|e| format!("[[vscmg]] {e}"))?;
+        self.wheel_drive.validate()?;
+        self.gimbal_servo.validate()?;
+        self.thrusters.validate()?;
+        self.daq.validate()?;
+        self.sensors.validate_with(&self.daq)
     }
 
     pub fn platform_inertia(&self) -> Matrix3<f64> {

@@ -73,8 +73,7 @@ impl Scenario {
     }
 
     pub fn parse(text: &str) -> Result<Scenario> {
-        let f: ScenarioFile =
-            serde_json::from_str(text).map_err(|e| {
+        let f: ScenarioFile = serde_json::from_str(text).map_err(|e| {
             let msg = e.to_string();
             let msg = msg.split(" at line ").next().unwrap_or_default().to_string();
             anyhow!("line {}, column {}: {msg}", e.line(), e.column())

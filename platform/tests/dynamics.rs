@@ -83,7 +83,8 @@ fn rw_mode_reduces_to_eq4() {
         wheel_speed: [150.0, -80.0, 30.0, 200.0],
     };
     let t_ext = gravity_torque(&x.q, &rig.mg_r());
-    let d = Drive { u_s: [0.1, -0.05, 0.2, 0.0], gimbal_locked: [true; N_UNITS], torque_ext: t_ext, ..Drive::default() };
+    let d =
+        Drive { u_s: [0.1, -0.05, 0.2, 0.0], gimbal_locked: [true; N_UNITS], torque_ext: t_ext, ..Drive::default() };
     let a = cluster.accelerations(&x, &d);
     assert!(a.gamma_ddot.iter().all(|&g| g == 0.0));
     // Eq. 4 with J and A_s at γ = 90°.

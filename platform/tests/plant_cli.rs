@@ -78,9 +78,17 @@ fn fails_with(args: &[&str], files: &[(&str, &str)], expect: &[&str]) {
 #[test]
 fn bad_files_get_one_line_errors_naming_file_line_and_problem() {
     let good = std::fs::read_to_string(assets().join("driven.json")).expect("json");
-    fails_with(&["plant", "--scenario", "@broken.json"], &[("broken.json", "{\n \"dt_s\": 0.005,\n oops\n}")], &["broken.json", "line 3"]);
+    fails_with(
+        &["plant", "--scenario", "@broken.json"],
+        &[("broken.json", "{\n \"dt_s\": 0.005,\n oops\n}")],
+        &["broken.json", "line 3"],
+    );
     let unknown = good.replacen("\"dt_s\"", "\"dt_seconds\": 1, \"dt_s\"", 1);
-    fails_with(&["plant", "--scenario", "@unknown.json"], &[("unknown.json", &unknown)], &["unknown.json", "dt_seconds"]);
+    fails_with(
+        &["plant", "--scenario", "@unknown.json"],
+        &[("unknown.json", &unknown)],
+        &["unknown.json", "dt_seconds"],
+    );
     let negative = good.replacen("\"dt_s\": 0.005", "\"dt_s\": -1", 1);
     fails_with(&["plant", "--scenario", "@neg.json"], &[("neg.json", &negative)], &["neg.json", "dt_s"]);
     fails_with(&["plant", "--scenario", "@missing.json"], &[], &["missing.json"]);

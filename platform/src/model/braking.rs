@@ -30,7 +30,9 @@ pub struct BrakingConfig {
 impl BrakingConfig {
     pub fn validate(&self) -> Result<(), String> {
         if let Some(v) = self.coefficient_nm_s_per_rad.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-            return Err(format!("wheel_drive.braking.coefficient_nm_s_per_rad: values must be finite and >= 0, got {v}"));
+            return Err(format!(
+                "wheel_drive.braking.coefficient_nm_s_per_rad: values must be finite and >= 0, got {v}"
+            ));
         }
         Ok(())
     }

@@ -68,7 +68,8 @@ impl Cluster {
             let ggt = u.gimbal_axis * u.gimbal_axis.transpose();
             m_fixed += (Matrix3::identity() - ggt) * u.i_ct();
         }
-        let ggt_icg = std::array::from_fn(|k| units[k].gimbal_axis * units[k].gimbal_axis.transpose() * units[k].i_cg());
+        let ggt_icg =
+            std::array::from_fn(|k| units[k].gimbal_axis * units[k].gimbal_axis.transpose() * units[k].i_cg());
         Cluster { platform_inertia, units, m_fixed, ggt_icg }
     }
 

@@ -100,7 +100,14 @@ impl Friction {
         if omega == 0.0 {
             return 0.0;
         }
-        -omega.signum() * self.dry(omega) - self.viscous * omega
+        self.sliding_toward(omega.signum(), omega)
+    }
+
+    /// The sliding branch with the sign of motion given: `−direction·T_s0 − bΩ`. The plant holds
+    /// `sign(Ω)` at its value at the start of a sub-step, so RK4 never straddles the switch.
+    #[inline]
+    pub fn sliding_toward(&self, direction: f64, omega: f64) -> f64 {
+        -direction * self.dry(omega) - self.viscous * omega
     }
 
     /// The paper's whole piecewise `T_f` for motor torque `t_m`; the flag is true in the stuck case
@@ -110,11 +117,7 @@ impl Friction {
             return (self.sliding(omega), false);
         }
         let limit = self.breakaway();
-        if limit > 0.0 && t_m.abs() <= limit {
-            (-t_m, true)
-        } else {
-            (-t_m.signum() * limit, false)
-        }
+        if limit > 0.0 && t_m.abs() <= limit { (-t_m, true) } else { (-t_m.signum() * limit, false) }
     }
 }
 

@@ -9,5 +9,6 @@ pub mod eom;
 pub mod friction;
 pub mod gimbal_servo;
 pub mod integrator;
+pub mod plant;
 pub mod thrusters;
 pub mod wheel_drive;

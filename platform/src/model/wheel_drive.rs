@@ -198,6 +198,9 @@ pub struct WheelDriveState {
     pub current_cmd_a: f64,
     /// Motor torque `T_m = k1 i_a`, mean over the last sub-step [N m].
     pub motor_torque_nm: f64,
+    /// `sign(Ω)` at the start of the last update (−1, 0 or +1): the direction the Coulomb
+    /// friction opposes during the sub-step.
+    pub spin_sign: f64,
     /// The wheel is held by stiction (Ω = 0 and `|T_m|` within the break-away).
     pub stuck: bool,
 }
@@ -290,11 +293,19 @@ impl WheelDrive {
     }
 
     /// Updates the amplifier and armature of `unit` over a sub-step `h` [s] with the wheel speed
-    /// frozen at `wheel_speed` [rad/s]: sets `i_c`, `i_a` and the mean motor torque `T_m`. With
-    /// motor_electrics off, `i_a = i_c` and `T_m = k1 i_c` (the command after dead-zone and limits).
+    /// frozen at `wheel_speed` [rad/s]: sets `i_c`, `i_a`, the mean motor torque `T_m` and the
+    /// sub-step's direction of motion. With motor_electrics off, `i_a = i_c` and `T_m = k1 i_c`
+    /// (the command after dead-zone and limits).
     pub fn update_electrics(&self, unit: usize, st: &mut WheelDriveState, torque_cmd: f64, wheel_speed: f64, h: f64) {
         let i_c = self.current_command(unit, torque_cmd, wheel_speed);
         st.current_cmd_a = i_c;
+        st.spin_sign = if wheel_speed > 0.0 {
+            1.0
+        } else if wheel_speed < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
         if self.electrics_on {
             let (i_end, i_mean) = self.current_loop.step(st.current_a, i_c, wheel_speed, h);
             st.current_a = i_end;
@@ -309,23 +320,28 @@ impl WheelDrive {
     /// Ω), and whether the wheel is locked by stiction (then the plant imposes Ω̇ = 0 and `u_s`,
     /// returned as the paper's `T_m + T_f = 0`, becomes the constraint torque).
     ///
-    /// The stiction test uses the paper's criterion `|T_m| ≤ T_s0`; it ignores the small inertial
-    /// coupling torque `I_ws (sᵀω̇ + γ̇ ω_t)` a moving platform adds to the wheel's equation.
+    /// The Coulomb term's `sign(Ω)` is the one latched by `update_electrics` at the sub-step start
+    /// (a wheel released from rest takes the sign of its stage speed): the discontinuity then
+    /// never falls inside an RK4 step, a wheel slowing to rest crosses zero cleanly and
+    /// `after_substep` catches it. The stiction test is the paper's `|T_m| ≤ T_s0`; it ignores the
+    /// small inertial coupling torque `I_ws (sᵀω̇ + γ̇ ω_t)` a moving platform adds to the wheel.
     #[inline]
     pub fn wheel_torque(&self, unit: usize, st: &WheelDriveState, wheel_speed: f64) -> (f64, bool) {
         let u = &self.units[unit];
         let t_m = st.motor_torque_nm;
-        if st.stuck || wheel_speed == 0.0 {
+        if st.stuck || (st.spin_sign == 0.0 && wheel_speed == 0.0) {
             let (t_f, stuck) = u.friction.torque(0.0, t_m);
             return if stuck { (0.0, true) } else { (t_m + t_f, false) };
         }
+        let direction = if st.spin_sign != 0.0 { st.spin_sign } else { wheel_speed.signum() };
         let t_b = braking_torque(u.braking, st.current_cmd_a, wheel_speed);
-        (t_m + u.friction.sliding(wheel_speed) + t_b, false)
+        (t_m + u.friction.sliding_toward(direction, wheel_speed) + t_b, false)
     }
 
     /// Stiction bookkeeping after a sub-step that took the wheel speed from `speed_before` to
-    /// `*speed`: a wheel whose speed reached or crossed zero with `|T_m|` within the break-away is
-    /// stopped (`*speed = 0`) and stuck; a stuck wheel whose `|T_m|` exceeds it is freed.
+    /// `*speed`: a wheel whose speed reached or crossed zero while `|T_m|` is within the
+    /// break-away is stopped (`*speed = 0`) and stuck; a stuck wheel (or one at rest) whose `|T_m|`
+    /// exceeds the break-away is freed.
     pub fn after_substep(&self, unit: usize, st: &mut WheelDriveState, speed_before: f64, speed: &mut f64) {
         let limit = self.units[unit].friction.breakaway();
         let holds = limit > 0.0 && st.motor_torque_nm.abs() <= limit;
@@ -351,16 +367,11 @@ mod tests {
     const H: f64 = 0.5e-3;
     /// The control period, the sampling of recorded signals [s] (200 Hz).
     const DT: f64 = 5e-3;
-    const TABLE3: [(f64, f64); N_UNITS] = [(6.67e-3, 1.02e-4), (1.42e-3, 1.03e-4), (1.91e-3, 0.92e-4), (1.02e-3, 0.99e-4)];
-
-    #[derive(serde::Deserialize)]
-    struct Fragment {
-        wheel_drive: WheelDriveConfig,
-    }
+    const TABLE3: [(f64, f64); N_UNITS] =
+        [(6.67e-3, 1.02e-4), (1.42e-3, 1.03e-4), (1.91e-3, 0.92e-4), (1.02e-3, 0.99e-4)];
 
     fn config() -> WheelDriveConfig {
-        let text = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/fragments/drives.toml"));
-        toml::from_str::<Fragment>(text).unwrap().wheel_drive
+        crate::config::RigConfig::default_rig().wheel_drive
     }
 
     fn drive(effects: Effects) -> WheelDrive {
@@ -405,6 +416,12 @@ mod tests {
         }
     }
 
+    /// The residual magnetic damping of the current loop at zero current command, `k1 k2 / (K_p + R_a)`.
+    fn emf_damping(d: &WheelDrive) -> f64 {
+        let cl = d.current_loop();
+        d.torque_constant() * cl.back_emf / (cl.gain + cl.resistance)
+    }
+
     /// Paper "Friction modeling": ramp the torque command slowly from zero until the wheel starts
     /// to rotate; `T_a` is the command at the verge of rotation, `T_s0 = k1 (T_a − T_dz)`. The
     /// paper's commands are in current units (k1 turns them into torque); ours are already torque,
@@ -436,6 +453,7 @@ mod tests {
         while !w.st.stuck {
             w.run(0.0, per_sample);
             samples.push(w.omega);
+            assert!(samples.len() < 1_000_000, "unit {unit} never stopped");
         }
         let (lo, hi) = (0.05 * samples[0], 0.95 * samples[0]);
         let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -520,15 +538,26 @@ mod tests {
     fn coasting_wheel_sticks_at_zero() {
         let d = drive(Effects::ALL);
         let mut w = Wheel::new(&d, 0, 20.0);
-        let mut steps = 0;
+        let mut steps = 0usize;
         while !w.st.stuck {
             w.run(0.0, 1);
             steps += 1;
+            assert!(steps < 1_000_000, "never stuck, Omega = {}", w.omega);
             assert!(w.omega >= 0.0, "speed overshot zero: {}", w.omega);
         }
-        w.run(1.0e-3, 2000);
-        println!("stuck after {:.3} s; 1 s later at a 1e-3 N m command: Omega = {}", steps as f64 * H, w.omega);
+        // Paper model: I_ws Ω̇ = −T_s0 − bΩ stops in (I_ws/b) ln(1 + bΩ0/T_s0); b includes the
+        // current loop's small residual back-EMF damping k1 k2 / (K_p + R_a).
+        let f = d.friction(0);
+        let b = f.viscous + emf_damping(&d);
+        let expected = I_WS / b * (1.0 + b * 20.0 / f.coulomb).ln();
+        let t_stop = steps as f64 * H;
+        w.run(1.0e-3 + d.dead_zone(0), 2000);
+        println!(
+            "from 20 rad/s stuck after {t_stop:.4} s (analytic {expected:.4} s); 1 s later at T_m = 1e-3 N m: Omega = {}",
+            w.omega
+        );
         assert!(w.st.stuck && w.omega == 0.0);
+        assert!((t_stop - expected).abs() < 2.0 * H);
         // Without Coulomb friction there is no stiction: the viscous decay never locks.
         let mut fx = Effects::ALL;
         fx.coulomb_friction = false;
@@ -537,6 +566,78 @@ mod tests {
         w.run(0.0, 20_000);
         println!("no Coulomb: after 10 s Omega = {:.4} rad/s, stuck = {}", w.omega, w.st.stuck);
         assert!(w.omega > 0.0 && !w.st.stuck);
+    }
+
+    /// From any small speed, with `|T_m|` within the break-away, the wheel sticks in the sub-step
+    /// where the paper's model reaches zero (RK4 never leaves it hovering near zero); above the
+    /// break-away it never sticks.
+    #[test]
+    fn small_speeds_stick_unless_the_motor_breaks_away() {
+        let d = drive(Effects::ALL);
+        for unit in 0..N_UNITS {
+            let (f, dz) = (*d.friction(unit), d.dead_zone(unit));
+            let limit = f.breakaway();
+            for omega0 in [1e-9, -1e-6, 1e-3, -0.02, 0.2] {
+                for t_m in [0.0, 0.5 * limit, -0.9 * limit] {
+                    let cmd = if t_m == 0.0 { 0.0 } else { t_m + t_m.signum() * dz };
+                    // The paper's model stops in (I/β) ln(1 + β|Ω0|/c), c = T_s0 − T_m·sign(Ω0) the net
+                    // dry friction, β = b (+ k_b when the command opposes the speed) plus the loop's
+                    // EMF damping; T_m the steady loop current (K_p i_c − k2 Ω)/(K_p + R_a) times k1.
+                    let cl = d.current_loop();
+                    let i_c = d.current_command(unit, cmd, omega0);
+                    let t_m = d.torque_constant() * cl.gain * i_c / (cl.gain + cl.resistance);
+                    let c = f.coulomb - t_m * omega0.signum();
+                    let opposing = i_c * omega0 < 0.0;
+                    let beta = f.viscous + emf_damping(&d) + if opposing { d.braking_coefficient(unit) } else { 0.0 };
+                    let t_stop = I_WS / beta * (1.0 + beta * omega0.abs() / c).ln();
+                    let mut w = Wheel::new(&d, unit, omega0);
+                    let mut n = 0usize;
+                    while !w.st.stuck && (n as f64) * H < t_stop + 10.0 * H {
+                        w.step(cmd, H);
+                        n += 1;
+                    }
+                    if unit == 0 {
+                        println!(
+                            "CMG#1 Omega0 {omega0:+.0e}, T_m {t_m:+.2e}: stuck after {n} sub-steps, model stops in {:.2}",
+                            t_stop / H
+                        );
+                    }
+                    assert!(
+                        w.st.stuck && w.omega == 0.0 && (n as f64 * H - t_stop).abs() <= H,
+                        "CMG#{} Omega0 {omega0}, T_m {t_m}: stuck {} after {n} sub-steps, model {}",
+                        unit + 1,
+                        w.st.stuck,
+                        t_stop / H
+                    );
+                }
+            }
+            let mut w = Wheel::new(&d, unit, 1e-6);
+            w.run(1.2 * limit + dz, 100);
+            assert!(!w.st.stuck && w.omega > 1e-6);
+        }
+    }
+
+    /// Only a speed that reaches zero sticks: a wheel whose relative speed is pushed up (by the
+    /// platform, say) or is slowing but still far from zero keeps turning.
+    #[test]
+    fn stiction_needs_a_zero_crossing() {
+        let d = drive(Effects::ALL);
+        let cases = [
+            (100.0, 100.01, false),
+            (100.0, 99.99, false),
+            (1e-4, 2e-4, false),
+            (1e-4, -1e-5, true),
+            (-3e-3, 0.0, true),
+        ];
+        for (before, after, sticks) in cases {
+            let mut st = WheelDriveState::default();
+            d.update_electrics(0, &mut st, 0.0, before, H);
+            let mut speed = after;
+            d.after_substep(0, &mut st, before, &mut speed);
+            println!("Omega {before:+e} -> {after:+e} at T_m = 0: stuck {}, speed {speed}", st.stuck);
+            assert_eq!(st.stuck, sticks);
+            assert_eq!(speed, if sticks { 0.0 } else { after });
+        }
     }
 
     /// Braking (decelerating form): a command opposing the speed decelerates faster than the same
@@ -622,7 +723,10 @@ mod tests {
         let (i_end, _) = cl.step(0.0, i_c, d.max_speed() * 0.999, 10.0 * H);
         let err = (i_c - i_end) / i_c;
         let b_emf = d.torque_constant() * cl.back_emf / (cl.gain + cl.resistance);
-        println!("at 4000 rpm: i_c {i_c:.4} A, i_a {i_end:.4} A, error {:.3}%; residual EMF damping {b_emf:.2e} N m s/rad", 100.0 * err);
+        println!(
+            "at 4000 rpm: i_c {i_c:.4} A, i_a {i_end:.4} A, error {:.3}%; residual EMF damping {b_emf:.2e} N m s/rad",
+            100.0 * err
+        );
         assert!(err > 0.0 && err < 1e-3);
         assert!(b_emf < 0.01 * TABLE3.iter().map(|t| t.1).fold(f64::INFINITY, f64::min));
     }
@@ -647,12 +751,19 @@ mod tests {
         assert_eq!(a.omega, b.omega);
         let mut st = WheelDriveState::default();
         d.update_electrics(1, &mut st, 0.05, 0.0, H);
-        println!("command 0.05 N m: T_m = {:.5} N m, expected {:.5}", st.motor_torque_nm, 0.05 - dz);
+        let first = st.motor_torque_nm;
+        d.update_electrics(1, &mut st, 0.05, 0.0, H);
+        println!(
+            "command 0.05 N m: T_m = {:.5} N m (first sub-step, current rising: {first:.5}), expected {:.5}",
+            st.motor_torque_nm,
+            0.05 - dz
+        );
         assert!((st.motor_torque_nm - (0.05 - dz)).abs() < 1e-3 * 0.05);
         let mut fx = Effects::ALL;
         fx.dead_zone = false;
         let d = drive(fx);
         let mut st = WheelDriveState::default();
+        d.update_electrics(1, &mut st, 0.5 * dz, 0.0, H);
         d.update_electrics(1, &mut st, 0.5 * dz, 0.0, H);
         println!("dead-zone off, command {:.1e}: T_m = {:.4e}", 0.5 * dz, st.motor_torque_nm);
         assert!((st.motor_torque_nm / (0.5 * dz) - 1.0).abs() < 1e-3);

@@ -64,7 +64,8 @@ pub fn quantised_variance(sigma: f64, step: f64) -> f64 {
 /// 1σ `sigma_quantised` (inverse of [`quantised_variance`], which is increasing in σ and never
 /// below σ², so the answer lies in `[0, sigma_quantised]`; found by bisection).
 pub fn raw_sigma_for_quantised(sigma_quantised: f64, step: f64) -> f64 {
-    if !(sigma_quantised > 0.0) || !(step > 0.0) || !sigma_quantised.is_finite() || !step.is_finite() {
+    let usable = sigma_quantised.is_finite() && step.is_finite() && sigma_quantised > 0.0 && step > 0.0;
+    if !usable {
         return sigma_quantised.max(0.0);
     }
     let target = sigma_quantised * sigma_quantised;

@@ -1,15 +1,8 @@
 use super::*;
 use proptest::prelude::*;
 
-const FRAGMENT: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/fragments/thrusters.toml"));
-
-#[derive(serde::Deserialize)]
-struct Fragment {
-    thrusters: TrcsConfig,
-}
-
 fn config() -> TrcsConfig {
-    toml::from_str::<Fragment>(FRAGMENT).unwrap().thrusters
+    crate::config::RigConfig::default_rig().thrusters
 }
 
 fn trcs(cfg: &TrcsConfig) -> Trcs {
@@ -63,8 +56,9 @@ fn fragment_validates_and_bad_values_are_rejected() {
         println!("{key}: {err}");
         assert!(err.contains(key), "error for {key} does not name it: {err}");
     }
-    let unknown = FRAGMENT.replace("min_pulse_ms", "min_pulse_s");
-    assert!(toml::from_str::<Fragment>(&unknown).is_err());
+    let unknown = crate::config::RigConfig::DEFAULT_TOML.replace("min_pulse_ms", "min_pulse_s");
+    let err = crate::config::RigConfig::parse(&unknown).unwrap_err().to_string();
+    assert!(err.contains("min_pulse_s"), "{err}");
 }
 
 #[test]
