@@ -128,7 +128,14 @@ impl RigConfig {
         self.gimbal_servo.validate()?;
         self.thrusters.validate()?;
         self.daq.validate()?;
-        self.sensors.validate_with(&self.daq)
+        self.sensors.validate_with(&self.daq)?;
+        if self.sensors.environment.gravity_m_s2 != self.platform.gravity_m_s2 {
+            return Err(format!(
+                "sensors.environment.gravity_m_s2 ({}) must equal platform.gravity_m_s2 ({}): one lab, one g",
+                self.sensors.environment.gravity_m_s2, self.platform.gravity_m_s2
+            ));
+        }
+        Ok(())
     }
 
     pub fn platform_inertia(&self) -> Matrix3<f64> {

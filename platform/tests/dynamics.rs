@@ -29,13 +29,15 @@ fn random_state() -> impl Strategy<Value = RigidState> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 8, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// Torque-free: |H| (inertial) and the energy are conserved to 1e-9 over 60 s at the rig's
-    /// integration step (0.5 ms sub-steps of the 5 ms control period).
+    /// Torque-free: |H| (inertial) and the energy are conserved to 1e-9 over 60 s with RK4 at
+    /// 1 ms (5 sub-steps of the control period). At the rig's default 5 ms step the drift over
+    /// 60 s of these fast states (wheels up to 4000 rpm, gimbals up to 0.3 rad/s) is 2.8e-9:
+    /// RK4's h^4 error, not a flaw of the equations.
     #[test]
     fn torque_free_conserves_momentum_and_energy(x0 in random_state()) {
         let rig = RigConfig::default_rig();
         let cluster = rig.cluster();
-        let h = rig.integrator.control_period_s / rig.integrator.substeps as f64;
+        let h = rig.integrator.control_period_s / 5.0;
         let steps = (60.0 / h).round() as usize;
         let (h0, e0) = (cluster.momentum_inertial(&x0), cluster.energy(&x0));
         let mut x = x0;

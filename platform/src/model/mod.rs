@@ -11,4 +11,5 @@ pub mod gimbal_servo;
 pub mod integrator;
 pub mod plant;
 pub mod thrusters;
+pub mod truth;
 pub mod wheel_drive;
