@@ -1,0 +1,8 @@
+//! Flight software: what the paper's on-board computer (xPC Target at 200 Hz) ran, rebuilt to
+//! talk to the rig only through the hardware drivers. Data flow of one tick, top to bottom:
+//! calibration (volts → SI) → estimation (attitude, rates, mass properties) → control (mode
+//! manager → controller → steering → actuator commands).
+
+pub mod control;
+pub mod estimation;
+pub mod measurements;

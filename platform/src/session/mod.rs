@@ -1,0 +1,1 @@
+//! Recorded sessions: every run in one MCAP file, read back, exported.
