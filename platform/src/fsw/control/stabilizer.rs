@@ -1,0 +1,178 @@
+//! The robust nonlinear stabilization controller of the paper (section "Robust Nonlinear
+//! Stabilization Controller", Eq. 10–14, from its Ref. 8): a quaternion-feedback law that needs no
+//! knowledge of the inertia `J`, used to keep the platform off the air bearing's ±30° stops while
+//! the mass properties are being estimated.
+//!
+//! Eq. 11, for the rigid body of Eq. 10 `J ω̇ + ω×Jω = u`:
+//!
+//! ```text
+//! u = −½ [ (ᾱ× + α₄ 1₃) G_p + γ (1 − α₄) 1₃ ] ᾱ − G_r ω,    G_p, G_r > 0,  0 < λ_max(G_p) ≤ 2γ
+//! ```
+//!
+//! with `α = (ᾱ, α₄)` the Euler parameters of the attitude error (Eq. 12; the paper writes them
+//! vector first, this code keeps nalgebra's scalar-first `Quaternion`: `α₄ = q.w`, `ᾱ = q.imag()`).
+//!
+//! **Sign of the `ᾱ×` term.** The Lyapunov function behind Eq. 11 is
+//! `V = ½ ωᵀJω + ½ ᾱᵀG_pᾱ + ½ γ (1 − α₄)²`. With the kinematics this project integrates,
+//! `α̇ = ½ α ⊗ (0, ω)`, i.e. `ᾱ̇ = ½ (α₄ 1 + ᾱ×) ω`, `α̇₄ = −½ ᾱᵀω` (`shared::attitude::quat_rate`,
+//! Schaub & Junkins' Euler-parameter kinematics), `V̇ = −ωᵀG_rω` holds exactly for
+//! `u = −½ [ (α₄ 1 − ᾱ×) G_p + γ (1 − α₄) 1 ] ᾱ − G_r ω`: the `ᾱ×` term enters with the opposite
+//! sign to the paper's print, which corresponds to the other kinematic convention
+//! (`ᾱ̇ = ½ (α₄ 1 − ᾱ×) ω`). The condition `λ_max(G_p) ≤ 2γ` is unchanged: it is what makes
+//! `ᾱ = 0` the only equilibrium of the closed loop (LaSalle) for `α₄ ≥ 0` and `α₄ < 0` alike.
+//! The test `lyapunov_derivative_is_minus_rate_damping` checks this against `quat_rate`. For a
+//! scalar `G_p` the term vanishes and both forms agree.
+//!
+//! Eq. 14 rewrites the law for the reaction wheels of Eq. 13 as the wheel-acceleration command
+//! `Ω̇_c = −(A_s I_ws)† [ ω × A_s I_ws Ω + u ]`, which makes Eq. 13 reproduce Eq. 10 with `u`.
+
+use super::right_inverse::min_norm_solve_rank_safe;
+use crate::model::cluster::N_UNITS;
+use nalgebra::{Matrix3x4, Quaternion, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// `[stabilizer]`: the diagonal gain matrices of Eq. 11 and its `γ`.
+///
+/// Units: `u` [N m] from the dimensionless Euler parameters, so `G_p` and `γ` are in N m and
+/// `G_r` in N m s/rad.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// Diagonal of the position gain `G_p` [N m].
+    #[serde(rename = "gp_nm")]
+    pub gp: [f64; 3],
+    /// Diagonal of the rate gain `G_r` [N m s/rad].
+    #[serde(rename = "gr_nm_s_per_rad")]
+    pub gr: [f64; 3],
+    /// `γ` of Eq. 11 [N m].
+    #[serde(rename = "gamma_nm")]
+    pub gamma: f64,
+}
+
+impl Gains {
+    /// Eq. 11's condition: `G_p`, `G_r` positive definite (diagonal: every entry finite and > 0),
+    /// `γ` finite and > 0, and `λ_max(G_p) = max gp ≤ 2γ`. The error names the key, the value and
+    /// the bound, and says what to change.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, m, unit) in [("gp_nm", &self.gp, "N m"), ("gr_nm_s_per_rad", &self.gr, "N m s/rad")] {
+            for (i, &v) in m.iter().enumerate() {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!(
+                        "stabilizer.{name}[{i}] = {v} {unit}: Eq. 11 needs a positive definite gain matrix, \
+                         so every diagonal entry must be finite and > 0"
+                    ));
+                }
+            }
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return Err(format!("stabilizer.gamma_nm = {}: must be finite and > 0", self.gamma));
+        }
+        let bound = 2.0 * self.gamma;
+        for (i, &v) in self.gp.iter().enumerate() {
+            if v > bound {
+                return Err(format!(
+                    "stabilizer.gp_nm[{i}] = {v} N m exceeds 2 * gamma_nm = {bound} N m: Eq. 11 needs \
+                     0 < lambda_max(G_p) <= 2 gamma (else the closed loop has equilibria other than the \
+                     target); lower gp_nm[{i}] to at most {bound} or raise gamma_nm to at least {}",
+                    v / 2.0
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The Euler parameters normalised and on the short way (`α₄ ≥ 0`: `α` and `−α` are the same
+/// attitude; the positive scalar part rotates through less than 180°). `None` for a zero or
+/// non-finite quaternion.
+#[inline]
+pub fn short_way(alpha: &Quaternion<f64>) -> Option<Quaternion<f64>> {
+    let n = alpha.norm();
+    if !(n.is_finite() && n > 0.0) {
+        return None;
+    }
+    let a = alpha / n;
+    Some(if a.w < 0.0 { -a } else { a })
+}
+
+/// Attitude error for a set-point: `α = q_target⁻¹ ⊗ q_body`, the rotation from the target frame
+/// to the body frame (its DCM is `R^{BT} = R^{BI} (R^{TI})ᵀ`), normalised and on the short way.
+/// With an inertially fixed target its kinematics are those of the body, `α̇ = ½ α ⊗ (0, ω)`, which
+/// is what Eq. 11 assumes. A zero or non-finite input comes back as the (zero or non-finite)
+/// product, which [`control_torque`] treats as a missing attitude.
+#[inline]
+pub fn attitude_error(q_body: &Quaternion<f64>, q_target: &Quaternion<f64>) -> Quaternion<f64> {
+    let p = q_target.conjugate() * q_body;
+    short_way(&p).unwrap_or(p)
+}
+
+/// Eq. 11 (with the `ᾱ×` sign for this project's kinematics, see the module doc): the control
+/// torque [N m, body axes] from the attitude error `alpha` (body relative to target) and the body
+/// rate `omega` [rad/s].
+///
+/// Bad input does not produce a NaN torque: a non-finite `omega` commands zero torque; a zero or
+/// non-finite `alpha` drops the attitude term and keeps the rate damping `−G_r ω`.
+#[inline]
+pub fn control_torque(gains: &Gains, alpha: &Quaternion<f64>, omega: &Vector3<f64>) -> Vector3<f64> {
+    if !omega.iter().all(|v| v.is_finite()) {
+        return Vector3::zeros();
+    }
+    let damping = -Vector3::from(gains.gr).component_mul(omega);
+    let Some(a) = short_way(alpha) else {
+        return damping;
+    };
+    let (abar, a4) = (a.imag(), a.w);
+    let gp_abar = Vector3::from(gains.gp).component_mul(&abar);
+    let attitude = -0.5 * (gp_abar * a4 - abar.cross(&gp_abar) + abar * (gains.gamma * (1.0 - a4)));
+    attitude + damping
+}
+
+/// The attitude part of the Lyapunov function, `W(α) = ½ ᾱᵀG_pᾱ + ½ γ (1 − α₄)²` on the short
+/// way: zero only at the target, and non-increasing along the closed loop of Eq. 10–11 (for
+/// telemetry and tests). NaN for an invalid `alpha`.
+pub fn lyapunov_attitude(gains: &Gains, alpha: &Quaternion<f64>) -> f64 {
+    match short_way(alpha) {
+        Some(a) => {
+            let abar = a.imag();
+            0.5 * abar.dot(&Vector3::from(gains.gp).component_mul(&abar)) + 0.5 * gains.gamma * (1.0 - a.w).powi(2)
+        }
+        None => f64::NAN,
+    }
+}
+
+/// Eq. 14: the wheel-acceleration commands `Ω̇_c` [rad/s²] that make the reaction wheels of Eq. 13
+/// deliver Eq. 11's torque: `Ω̇_c = −(A_s I_ws)† [ ω × A_s I_ws Ω + u ]`.
+///
+/// `a_s`: the spin axes (columns, body frame) of the four wheels; `i_ws` their spin inertias
+/// [kg m²]; `wheel_speed` Ω [rad/s]. `(·)†` is the minimum-norm right inverse
+/// `Mᵀ(M Mᵀ)⁻¹`, damped if `A_s I_ws` loses rank ([`min_norm_solve_rank_safe`]).
+///
+/// Bad input: non-finite `omega`, `a_s` or `i_ws` command zero acceleration; a non-finite wheel
+/// speed drops the gyroscopic term `ω × A_s I_ws Ω` (the law is robust to it, it only shapes
+/// the transient).
+pub fn wheel_accel_command(
+    gains: &Gains,
+    alpha: &Quaternion<f64>,
+    omega: &Vector3<f64>,
+    a_s: &Matrix3x4<f64>,
+    i_ws: &[f64; N_UNITS],
+    wheel_speed: &[f64; N_UNITS],
+) -> [f64; N_UNITS] {
+    let mut m = *a_s;
+    for k in 0..N_UNITS {
+        m.column_mut(k).scale_mut(i_ws[k]);
+    }
+    if !(omega.iter().all(|v| v.is_finite()) && m.iter().all(|v| v.is_finite())) {
+        return [0.0; N_UNITS];
+    }
+    let u = control_torque(gains, alpha, omega);
+    let h_w = m * Vector4::from(*wheel_speed);
+    let gyro = if h_w.iter().all(|v| v.is_finite()) { omega.cross(&h_w) } else { Vector3::zeros() };
+    match min_norm_solve_rank_safe(&m, &(gyro + u)) {
+        Some(x) => [-x[0], -x[1], -x[2], -x[3]],
+        None => [0.0; N_UNITS],
+    }
+}
+
+#[cfg(test)]
+mod tests;
