@@ -1,0 +1,554 @@
+//! Reading a session back: through its summary when the file is complete, by recovery when not.
+//!
+//! A complete file (end magic, footer, summary) is opened from its summary alone: channels,
+//! statistics, chunk and metadata indexes; nothing else is read until messages are asked for.
+//! Any other file (a killed run has no summary or footer) is scanned record by record from the
+//! start ([`super::recovery`]); the scan keeps every chunk that is whole and intact and stops at
+//! the first damaged record. [`Session::completeness`] says which, and how much was recovered.
+//!
+//! Messages are read one chunk at a time (memory: one chunk), in the order they were written.
+
+use super::info::SessionInfo;
+use super::{SessionError, recovery};
+use mcap::records::{self, Record, op};
+use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+use serde::de::DeserializeOwned;
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+/// One channel of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelInfo {
+    /// The MCAP channel id.
+    pub id: u16,
+    pub topic: String,
+    /// `json` for sessions written by the recorder.
+    pub message_encoding: String,
+    pub schema_name: String,
+    /// `jsonschema` for sessions written by the recorder.
+    pub schema_encoding: String,
+    /// The schema's text.
+    pub schema: String,
+    /// Messages of this channel in the file (in the recovered part, for a recovered file).
+    pub message_count: u64,
+}
+
+impl ChannelInfo {
+    /// The schema parsed as JSON (a JSON Schema for sessions written by the recorder).
+    pub fn json_schema(&self) -> Option<serde_json::Value> {
+        serde_json::from_str(&self.schema).ok()
+    }
+}
+
+/// How the file was read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Completeness {
+    /// Complete file, opened through its summary.
+    Indexed,
+    /// No usable summary: what the linear scan recovered.
+    Recovered(Recovery),
+}
+
+/// What the linear scan of an incomplete file found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recovery {
+    /// Why the summary could not be used.
+    pub summary_unavailable: String,
+    pub file_bytes: u64,
+    /// Bytes from the start of the file to the end of the last intact record: where the scan
+    /// stopped.
+    pub valid_bytes: u64,
+    /// Intact chunks kept.
+    pub chunks: usize,
+    /// Messages in those chunks.
+    pub messages: u64,
+    /// Why it stopped there.
+    pub reason: String,
+}
+
+/// One stored chunk: where it is and which channels have messages in it.
+#[derive(Debug, Clone)]
+pub(super) struct ChunkRef {
+    /// Offset of the chunk record (its opcode) and the record's whole length.
+    pub offset: u64,
+    pub length: u64,
+    /// Channel ids with messages in the chunk; `None` when the file does not say.
+    pub channels: Option<Vec<u16>>,
+}
+
+/// A session file, opened.
+#[derive(Debug, Clone)]
+pub struct Session {
+    pub(super) path: PathBuf,
+    pub(super) file_bytes: u64,
+    /// Sorted by id.
+    pub(super) channels: Vec<ChannelInfo>,
+    pub(super) chunks: Vec<ChunkRef>,
+    pub(super) time_range_ns: Option<(u64, u64)>,
+    pub(super) metadata: Vec<records::Metadata>,
+    pub(super) completeness: Completeness,
+}
+
+/// One message as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawMessage {
+    pub channel_id: u16,
+    /// Per-channel counter set by the recorder, from 0.
+    pub sequence: u32,
+    pub log_time_ns: u64,
+    /// Offset of the chunk it came from (for error messages).
+    pub chunk_offset: u64,
+    /// The message bytes (JSON for sessions written by the recorder).
+    pub data: Vec<u8>,
+}
+
+/// Length of the opcode and record length in front of every record.
+pub(super) const RECORD_PREFIX: u64 = 9;
+
+impl Session {
+    /// Opens a session file: through its summary if it is complete, else by recovery.
+    pub fn open(path: &Path) -> Result<Session, SessionError> {
+        let mut file = File::open(path).map_err(|e| SessionError::io(path, "open the session file", e))?;
+        let file_bytes = file.metadata().map_err(|e| SessionError::io(path, "read the session file's size", e))?.len();
+        let mut magic = [0u8; 8];
+        if file_bytes < magic.len() as u64 {
+            return Err(SessionError::NotMcap {
+                path: path.into(),
+                detail: format!("{file_bytes} bytes, shorter than the 8-byte magic"),
+            });
+        }
+        file.read_exact(&mut magic).map_err(|e| SessionError::io(path, "read the magic", e))?;
+        if magic != mcap::MAGIC {
+            return Err(SessionError::NotMcap { path: path.into(), detail: format!("starts with {magic:02x?}") });
+        }
+        match open_indexed(path, &mut file, file_bytes) {
+            Ok(session) => Ok(session),
+            Err(why) => recovery::scan(path, file, file_bytes, why),
+        }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn file_bytes(&self) -> u64 {
+        self.file_bytes
+    }
+
+    /// How the file was read, and for a recovered file how much.
+    pub fn completeness(&self) -> &Completeness {
+        &self.completeness
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.completeness == Completeness::Indexed
+    }
+
+    /// The channels, by id.
+    pub fn channels(&self) -> &[ChannelInfo] {
+        &self.channels
+    }
+
+    pub fn channel(&self, topic: &str) -> Option<&ChannelInfo> {
+        self.channels.iter().find(|c| c.topic == topic)
+    }
+
+    /// Messages of `topic` (None: no such topic).
+    pub fn message_count(&self, topic: &str) -> Option<u64> {
+        self.channel(topic).map(|c| c.message_count)
+    }
+
+    pub fn total_messages(&self) -> u64 {
+        self.channels.iter().map(|c| c.message_count).sum()
+    }
+
+    /// Earliest and latest log time of any message [ns].
+    pub fn time_range_ns(&self) -> Option<(u64, u64)> {
+        self.time_range_ns
+    }
+
+    /// Every MCAP Metadata record (name and map), in file order.
+    pub fn metadata(&self) -> &[records::Metadata] {
+        &self.metadata
+    }
+
+    /// The recorder's session metadata ([`SessionInfo::METADATA_NAME`]).
+    pub fn info(&self) -> Result<SessionInfo, SessionError> {
+        let md = self.metadata.iter().find(|m| m.name == SessionInfo::METADATA_NAME).ok_or_else(|| {
+            SessionError::Metadata {
+                path: self.path.clone(),
+                detail: format!(
+                    "no `{}` metadata record (not written by the session recorder?)",
+                    SessionInfo::METADATA_NAME
+                ),
+            }
+        })?;
+        SessionInfo::from_metadata(&md.metadata)
+            .map_err(|detail| SessionError::Metadata { path: self.path.clone(), detail })
+    }
+
+    fn channel_or_err(&self, topic: &str) -> Result<&ChannelInfo, SessionError> {
+        self.channel(topic).ok_or_else(|| SessionError::UnknownTopic {
+            path: self.path.clone(),
+            topic: topic.into(),
+            available: self.channels.iter().map(|c| format!("`{}`", c.topic)).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// The stored messages of `topic`, in the order written.
+    pub fn raw_messages(&self, topic: &str) -> Result<RawMessages<'_>, SessionError> {
+        let id = self.channel_or_err(topic)?.id;
+        Ok(RawMessages::new(self, Some(id)))
+    }
+
+    /// The stored messages of every channel, in the order written.
+    pub fn all_raw_messages(&self) -> RawMessages<'_> {
+        RawMessages::new(self, None)
+    }
+
+    /// The messages of `topic` as (log time [ns], JSON value).
+    pub fn messages(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = Result<(u64, serde_json::Value), SessionError>> + '_, SessionError> {
+        self.messages_as::<serde_json::Value>(topic)
+    }
+
+    /// The messages of `topic` deserialised into `T`, as (log time [ns], value). A message that
+    /// does not fit `T` is an error naming its index, log time and chunk.
+    pub fn messages_as<T: DeserializeOwned>(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = Result<(u64, T), SessionError>> + '_, SessionError> {
+        let raw = self.raw_messages(topic)?;
+        let topic = topic.to_string();
+        Ok(raw.enumerate().map(move |(index, m)| {
+            let m = m?;
+            serde_json::from_slice(&m.data).map(|v| (m.log_time_ns, v)).map_err(|source| SessionError::Decode {
+                path: self.path.clone(),
+                topic: topic.clone(),
+                index: index as u64,
+                log_time_ns: m.log_time_ns,
+                chunk_offset: m.chunk_offset,
+                source,
+            })
+        }))
+    }
+}
+
+/// Iterator over stored messages, one chunk in memory at a time. After an error it ends.
+pub struct RawMessages<'s> {
+    session: &'s Session,
+    channel: Option<u16>,
+    file: Option<File>,
+    next_chunk: usize,
+    pending: VecDeque<RawMessage>,
+    buf: Vec<u8>,
+    done: bool,
+}
+
+impl<'s> RawMessages<'s> {
+    fn new(session: &'s Session, channel: Option<u16>) -> Self {
+        RawMessages {
+            session,
+            channel,
+            file: None,
+            next_chunk: 0,
+            pending: VecDeque::new(),
+            buf: Vec::new(),
+            done: false,
+        }
+    }
+
+    fn load(&mut self, chunk: &ChunkRef) -> Result<(), SessionError> {
+        let path = &self.session.path;
+        let file = match &mut self.file {
+            Some(f) => f,
+            None => self.file.insert(File::open(path).map_err(|e| SessionError::io(path, "open the session file", e))?),
+        };
+        let damaged = |detail: String| SessionError::Damaged { path: path.clone(), offset: chunk.offset, detail };
+        let len = usize::try_from(chunk.length).map_err(|_| damaged(format!("chunk of {} bytes", chunk.length)))?;
+        if chunk.length < RECORD_PREFIX {
+            return Err(damaged(format!("chunk record of {len} bytes is shorter than its prefix")));
+        }
+        self.buf.resize(len, 0);
+        file.seek(SeekFrom::Start(chunk.offset))
+            .and_then(|_| file.read_exact(&mut self.buf))
+            .map_err(|e| SessionError::io(path, format!("read the chunk at byte offset {}", chunk.offset), e))?;
+        let (opcode, body_len) = record_prefix(&self.buf);
+        if opcode != op::CHUNK || body_len != chunk.length - RECORD_PREFIX {
+            return Err(damaged(format!(
+                "expected a chunk record of {} bytes, found opcode {opcode:#04x} of {body_len} bytes",
+                chunk.length - RECORD_PREFIX
+            )));
+        }
+        let mcap_err = |source| SessionError::McapAt {
+            path: path.clone(),
+            action: "read chunk".into(),
+            offset: chunk.offset,
+            source,
+        };
+        let Record::Chunk { header, data } =
+            mcap::parse_record(op::CHUNK, &self.buf[RECORD_PREFIX as usize..]).map_err(mcap_err)?
+        else {
+            return Err(damaged("not a chunk".into()));
+        };
+        // The chunk's CRC is checked at its end, before anything of it is handed out.
+        let mut found = Vec::new();
+        for rec in mcap::read::ChunkReader::new(header, &data).map_err(mcap_err)? {
+            match rec.map_err(mcap_err)? {
+                Record::Message { header, data } if self.channel.is_none_or(|c| c == header.channel_id) => {
+                    found.push(RawMessage {
+                        channel_id: header.channel_id,
+                        sequence: header.sequence,
+                        log_time_ns: header.log_time,
+                        chunk_offset: chunk.offset,
+                        data: data.into_owned(),
+                    });
+                }
+                _ => {}
+            }
+        }
+        self.pending.extend(found);
+        Ok(())
+    }
+}
+
+impl Iterator for RawMessages<'_> {
+    type Item = Result<RawMessage, SessionError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(m) = self.pending.pop_front() {
+                return Some(Ok(m));
+            }
+            if self.done {
+                return None;
+            }
+            let session = self.session;
+            let wanted = |c: &ChunkRef| match (self.channel, &c.channels) {
+                (Some(id), Some(ids)) => ids.contains(&id),
+                _ => true,
+            };
+            let Some(i) = (self.next_chunk..session.chunks.len()).find(|&i| wanted(&session.chunks[i])) else {
+                self.done = true;
+                return None;
+            };
+            self.next_chunk = i + 1;
+            if let Err(e) = self.load(&session.chunks[i]) {
+                self.done = true;
+                return Some(Err(e));
+            }
+        }
+    }
+}
+
+/// Opcode and body length of the record starting at `buf[0]` (`buf` holds at least 9 bytes).
+pub(super) fn record_prefix(buf: &[u8]) -> (u8, u64) {
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&buf[1..9]);
+    (buf[0], u64::from_le_bytes(len))
+}
+
+/// The summary route. Err: why it cannot be used (the caller then recovers).
+fn open_indexed(path: &Path, file: &mut File, file_bytes: u64) -> Result<Session, String> {
+    // Magic, footer record (9 + 20 bytes), magic.
+    const FOOTER_AND_MAGICS: u64 = 8 + 9 + 20 + 8;
+    if file_bytes < FOOTER_AND_MAGICS {
+        return Err(format!("{file_bytes} bytes: too short to hold a footer"));
+    }
+    let mut end = [0u8; 8];
+    file.seek(SeekFrom::Start(file_bytes - 8))
+        .and_then(|_| file.read_exact(&mut end))
+        .map_err(|e| format!("cannot read the end magic: {e}"))?;
+    if end != mcap::MAGIC {
+        return Err("no end magic: the writer did not finish (killed, or still writing)".into());
+    }
+    let summary = read_summary(file, file_bytes).map_err(|e| format!("summary unreadable: {e}"))?;
+    let summary = summary.ok_or("the file has no summary section")?;
+    let stats = summary.stats.as_ref().ok_or("the summary has no statistics record")?;
+    if stats.message_count > 0 && summary.chunk_indexes.is_empty() {
+        return Err("the summary indexes no chunks".into());
+    }
+    let mut chunks = Vec::with_capacity(summary.chunk_indexes.len());
+    for ci in &summary.chunk_indexes {
+        if ci.chunk_start_offset.checked_add(ci.chunk_length).is_none_or(|e| e > file_bytes) {
+            return Err(format!("chunk index points past the end of the file (offset {})", ci.chunk_start_offset));
+        }
+        let channels =
+            (!ci.message_index_offsets.is_empty()).then(|| ci.message_index_offsets.keys().copied().collect());
+        chunks.push(ChunkRef { offset: ci.chunk_start_offset, length: ci.chunk_length, channels });
+    }
+    let mut channels: Vec<ChannelInfo> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let schema = c.schema.as_deref();
+            ChannelInfo {
+                id: c.id,
+                topic: c.topic.clone(),
+                message_encoding: c.message_encoding.clone(),
+                schema_name: schema.map(|s| s.name.clone()).unwrap_or_default(),
+                schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                schema: schema.map(|s| String::from_utf8_lossy(&s.data).into_owned()).unwrap_or_default(),
+                message_count: stats.channel_message_counts.get(&c.id).copied().unwrap_or(0),
+            }
+        })
+        .collect();
+    channels.sort_by_key(|c| c.id);
+    let mut metadata = Vec::with_capacity(summary.metadata_indexes.len());
+    for mi in &summary.metadata_indexes {
+        metadata.push(read_metadata(file, file_bytes, mi)?);
+    }
+    Ok(Session {
+        path: path.into(),
+        file_bytes,
+        channels,
+        chunks,
+        time_range_ns: (stats.message_count > 0).then_some((stats.message_start_time, stats.message_end_time)),
+        metadata,
+        completeness: Completeness::Indexed,
+    })
+}
+
+fn read_summary(file: &mut File, file_bytes: u64) -> mcap::McapResult<Option<mcap::Summary>> {
+    let mut reader = SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(file_bytes));
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let got = file.read(reader.insert(n))?;
+                reader.notify_read(got);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = file.seek(to)?;
+                reader.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(reader.finish())
+}
+
+fn read_metadata(file: &mut File, file_bytes: u64, mi: &records::MetadataIndex) -> Result<records::Metadata, String> {
+    let bad = |d: String| format!("metadata `{}` at byte offset {}: {d}", mi.name, mi.offset);
+    if mi.length < RECORD_PREFIX || mi.offset.checked_add(mi.length).is_none_or(|e| e > file_bytes) {
+        return Err(bad(format!("index length {} does not fit the file", mi.length)));
+    }
+    let mut buf = vec![0u8; mi.length as usize];
+    file.seek(SeekFrom::Start(mi.offset)).and_then(|_| file.read_exact(&mut buf)).map_err(|e| bad(e.to_string()))?;
+    let (opcode, body_len) = record_prefix(&buf);
+    if opcode != op::METADATA || body_len != mi.length - RECORD_PREFIX {
+        return Err(bad(format!("index points at opcode {opcode:#04x} of {body_len} bytes")));
+    }
+    match mcap::parse_record(op::METADATA, &buf[RECORD_PREFIX as usize..]) {
+        Ok(Record::Metadata(m)) => Ok(m),
+        Ok(_) => Err(bad("not a metadata record".into())),
+        Err(e) => Err(bad(e.to_string())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::RecorderConfig;
+    use crate::session::test_util::*;
+
+    /// 3000 ticks on 3 channels through a real file: everything comes back as written.
+    #[test]
+    fn round_trip_three_channels() {
+        let dir = TempDir::new("round-trip");
+        let path = dir.path().join("s.mcap");
+        let ticks = 3000;
+        let stats = write_sample(&path, &RecorderConfig::default(), ticks);
+        let s = Session::open(&path).unwrap();
+        println!(
+            "{} messages in {} chunks, {} B; channels {:?}",
+            s.total_messages(),
+            stats.chunks,
+            s.file_bytes(),
+            s.channels().iter().map(|c| (&c.topic, c.message_count)).collect::<Vec<_>>()
+        );
+        assert!(s.is_complete());
+        assert_eq!(s.file_bytes(), stats.file_bytes);
+        assert_eq!([0, 1, 2].map(|i| s.message_count(TOPICS[i]).unwrap()), expected_counts(ticks));
+        assert_eq!(s.time_range_ns(), Some((0, (ticks - 1) * TICK_NS)));
+        assert_eq!(s.info().unwrap(), sample_info_like(&s));
+        let c = s.channel(TOPICS[0]).unwrap();
+        assert_eq!(
+            (c.message_encoding.as_str(), c.schema_encoding.as_str(), c.schema_name.as_str()),
+            ("json", "jsonschema", "Attitude")
+        );
+        let schema = c.json_schema().unwrap();
+        assert!(schema["properties"]["omega_rad_s"].is_object(), "{schema}");
+
+        let att: Vec<(u64, Attitude)> = s.messages_as(TOPICS[0]).unwrap().map(Result::unwrap).collect();
+        assert_eq!(att.len() as u64, ticks);
+        assert!(att.iter().enumerate().all(|(i, (t, m))| *t == i as u64 * TICK_NS && *m == attitude(i as u64)));
+        let ev: Vec<(u64, serde_json::Value)> = s.messages(TOPICS[2]).unwrap().map(Result::unwrap).collect();
+        assert!(ev.iter().enumerate().all(|(i, (_, v))| *v == serde_json::to_value(event(10 * i as u64)).unwrap()));
+        let raw: Vec<RawMessage> = s.raw_messages(TOPICS[1]).unwrap().map(Result::unwrap).collect();
+        assert!(raw.iter().enumerate().all(|(i, m)| m.sequence == i as u32));
+    }
+
+    /// The start time is set when the test's `SessionInfo` is built; compare everything else.
+    fn sample_info_like(s: &Session) -> crate::session::SessionInfo {
+        let mut info = sample_info();
+        info.start_time_unix_ns = s.info().unwrap().start_time_unix_ns;
+        info
+    }
+
+    #[test]
+    fn reader_errors_say_what_and_where() {
+        let dir = TempDir::new("read-errors");
+        let path = dir.path().join("s.mcap");
+        write_sample(&path, &RecorderConfig::default(), 20);
+        let s = Session::open(&path).unwrap();
+        let e = s.raw_messages("/nope").err().unwrap().to_string();
+        println!("{e}");
+        assert!(e.contains("/nope") && e.contains("`/fsw/attitude`"));
+        // Wheels do not decode as Event (no `text`): the error names the message and chunk.
+        let e = s.messages_as::<Event>(TOPICS[1]).unwrap().next().unwrap().unwrap_err().to_string();
+        println!("{e}");
+        assert!(e.contains("message 0 of topic `/fsw/wheels`") && e.contains("chunk at byte offset"));
+        let not_mcap = dir.path().join("x.mcap");
+        std::fs::write(&not_mcap, b"hello, world").unwrap();
+        let e = Session::open(&not_mcap).unwrap_err().to_string();
+        println!("{e}");
+        assert!(e.contains("x.mcap is not an MCAP file"));
+    }
+
+    /// The official mcap readers accept the file: MessageStream with chunk CRC validation, the
+    /// Summary, and the metadata record through its index.
+    #[test]
+    fn official_mcap_readers_accept_the_file() {
+        let dir = TempDir::new("official");
+        let path = dir.path().join("s.mcap");
+        let ticks = 1000;
+        write_sample(&path, &RecorderConfig::default(), ticks);
+        let bytes = std::fs::read(&path).unwrap();
+        let mut counts = std::collections::BTreeMap::<String, u64>::new();
+        for m in mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::ValidateChunkCrcs.into()).unwrap() {
+            let m = m.unwrap();
+            assert_eq!(m.channel.message_encoding, "json");
+            let schema = m.channel.schema.as_ref().unwrap();
+            assert_eq!(schema.encoding, "jsonschema");
+            serde_json::from_slice::<serde_json::Value>(&schema.data).unwrap();
+            serde_json::from_slice::<serde_json::Value>(&m.data).unwrap();
+            *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
+        }
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let stats = summary.stats.as_ref().unwrap();
+        println!(
+            "official MessageStream counts {counts:?}; Summary: {} messages, {} chunks",
+            stats.message_count, stats.chunk_count
+        );
+        assert_eq!(counts.values().copied().collect::<Vec<_>>(), expected_counts(ticks).to_vec());
+        assert_eq!(stats.message_count, expected_counts(ticks).iter().sum::<u64>());
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+        assert_eq!(md.name, "iacs.session");
+        assert_eq!(md.metadata["session_id"], "test-session");
+        assert_eq!(md.metadata["config.control_period_s"], "0.005");
+    }
+}
