@@ -4,6 +4,7 @@
 //! Loading is strict: unknown keys, wrong types, missing keys and out-of-range values are errors
 //! that name the file, the line and the key.
 
+use crate::hardware::simulated::DriveInterfaceConfig;
 use crate::model::air_bearing::AirBearingConfig;
 use crate::model::cluster::{Cluster, N_UNITS, Unit};
 use crate::model::effects::Effects;
@@ -67,6 +68,7 @@ pub struct RigConfig {
     pub gimbal_servo: GimbalServoConfig,
     pub thrusters: TrcsConfig,
     pub daq: DaqConfig,
+    pub drive_interface: DriveInterfaceConfig,
     pub sensors: SensorsConfig,
 }
 
@@ -128,6 +130,7 @@ impl RigConfig {
         self.gimbal_servo.validate()?;
         self.thrusters.validate()?;
         self.daq.validate()?;
+        self.drive_interface.validate()?;
         self.sensors.validate_with(&self.daq)?;
         if self.sensors.environment.gravity_m_s2 != self.platform.gravity_m_s2 {
             return Err(format!(

@@ -35,6 +35,39 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         every: usize,
     },
+    /// Play a scripted experiment closed loop on the simulated rig, in batch, faster than real
+    /// time, and record it as one session (.mcap) in --out.
+    Run {
+        /// Experiment file (docs/experiments.md; examples in assets/experiments/).
+        #[arg(long)]
+        experiment: PathBuf,
+        /// Folder for the session file.
+        #[arg(long, default_value = "sessions")]
+        out: PathBuf,
+        /// Flight software configuration (default: the experiment's `flight`, else assets/flight.toml).
+        #[arg(long)]
+        flight: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Write a session's channels as plain CSV, one file per channel.
+    Export {
+        /// Session file (.mcap).
+        session: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        csv: PathBuf,
+    },
+    /// Re-run the flight software on a session's recorded raw inputs and commands (the replay
+    /// driver) and compare its outputs with the recorded ones.
+    Replay {
+        /// Session file (.mcap).
+        session: PathBuf,
+        /// Flight software configuration (default: assets/flight.toml).
+        #[arg(long)]
+        flight: Option<PathBuf>,
+    },
     /// Benchmarks of the plant: µs per step of the bare dynamics and of the full rig.
     Bench {
         /// Rig configuration (TOML).
@@ -74,6 +107,63 @@ fn run(cli: Cli) -> Result<()> {
                 let f = std::fs::File::create(&out).with_context(|| format!("{out}: cannot create"))?;
                 let mut w = std::io::BufWriter::new(f);
                 run_plant(&sc, &table, duration, every, &mut w).with_context(|| format!("{out}: write failed"))?;
+            }
+            Ok(())
+        }
+        Command::Run { experiment, out, flight, quiet } => {
+            let exp = platform::experiment::Experiment::load(&experiment)?;
+            let flight = match flight.or(exp.flight.clone()) {
+                Some(p) => platform::fsw::config::FlightConfig::load(&p)?,
+                None => platform::fsw::config::FlightConfig::default_flight(),
+            };
+            let opts = platform::batch::BatchOptions { out_dir: Some(&out), progress: !quiet, observer: None };
+            let s = platform::batch::run(&exp, &flight, opts)?;
+            for e in &s.events {
+                println!("{:9.3} s  {:?}: {}", e.t_s, e.kind, e.message);
+            }
+            if let Some(t) = &s.last {
+                let e = t.attitude.euler_rad.map(|a| a.to_degrees());
+                println!(
+                    "end: t = {:.1} s, mode {}, attitude phi {:.3} theta {:.3} psi {:.3} deg",
+                    t.t_s,
+                    t.mode.name(),
+                    e[0],
+                    e[1],
+                    e[2]
+                );
+            }
+            println!(
+                "{} ticks ({:.1} s of rig time) in {:.2} s: {:.0}x real time",
+                s.ticks,
+                s.sim_s,
+                s.wall_s,
+                s.realtime_factor()
+            );
+            if let Some(p) = &s.session {
+                println!("session: {}", p.display());
+            }
+            Ok(())
+        }
+        Command::Export { session, csv } => {
+            let s = platform::session::Session::open(&session)?;
+            let files = platform::session::export_csv(&s, &csv)?;
+            for f in files {
+                println!("{}", f.display());
+            }
+            Ok(())
+        }
+        Command::Replay { session, flight } => {
+            let flight = match flight {
+                Some(p) => platform::fsw::config::FlightConfig::load(&p)?,
+                None => platform::fsw::config::FlightConfig::default_flight(),
+            };
+            let r = platform::replay::replay_session(&session, &flight)?;
+            println!(
+                "replayed {} ticks: {} output mismatches, {} telemetry mismatches",
+                r.ticks, r.output_mismatches, r.telemetry_mismatches
+            );
+            if r.output_mismatches > 0 || r.telemetry_mismatches > 0 {
+                bail!("replay differs from the recording (first at tick {:?})", r.first_mismatch);
             }
             Ok(())
         }

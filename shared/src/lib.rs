@@ -1,5 +1,7 @@
-//! What the platform and the ground station must agree on: attitude math and units.
-//! (Protocol messages join here with the link.)
+//! What the platform and the ground station must agree on: attitude math, units, modes,
+//! commands, events and the telemetry frame.
 
 pub mod attitude;
+pub mod mode;
+pub mod telemetry;
 pub mod units;

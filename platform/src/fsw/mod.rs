@@ -3,6 +3,10 @@
 //! calibration (volts → SI) → estimation (attitude, rates, mass properties) → control (mode
 //! manager → controller → steering → actuator commands).
 
+pub mod calibration;
+pub mod config;
 pub mod control;
 pub mod estimation;
+pub mod flight_software;
 pub mod measurements;
+pub mod modes;

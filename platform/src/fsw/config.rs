@@ -1,0 +1,147 @@
+//! The flight software's configuration: `assets/flight.toml`, which names the nominal rig model
+//! (`nominal_rig`), the control parameters (`control`) and the estimator parameters (`estimation`).
+//! The flight software never reads the simulated rig's truth.
+
+use super::calibration::CalibrationConfig;
+use super::control::ControlConfig;
+use super::estimation::EstimationConfig;
+use super::modes::{InterlocksConfig, ModesConfig};
+use crate::config::RigConfig;
+use anyhow::{Context, Result, anyhow};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExecutiveConfig {
+    pub period_s: f64,
+}
+
+/// `[moi_id]`: the excite-then-stabilise cycles of the identification run.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MoiIdConfig {
+    pub excite_s: f64,
+    pub stabilise_s: f64,
+    pub excitation_amplitude_n_m: [f64; 3],
+    pub excitation_frequency_hz: [f64; 3],
+}
+
+/// `[wheels]`: wheel-speed management around the steering laws.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelsConfig {
+    pub bias_gain_per_s: f64,
+    pub speed_hold_gain_per_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlightFile {
+    nominal_rig: PathBuf,
+    control: PathBuf,
+    estimation: PathBuf,
+    executive: ExecutiveConfig,
+    calibration: CalibrationConfig,
+    modes: ModesConfig,
+    interlocks: InterlocksConfig,
+    moi_id: MoiIdConfig,
+    wheels: WheelsConfig,
+}
+
+/// The loaded flight configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightConfig {
+    pub nominal_rig: RigConfig,
+    pub control: ControlConfig,
+    pub estimation: EstimationConfig,
+    pub executive: ExecutiveConfig,
+    pub calibration: CalibrationConfig,
+    pub modes: ModesConfig,
+    pub interlocks: InterlocksConfig,
+    pub moi_id: MoiIdConfig,
+    pub wheels: WheelsConfig,
+}
+
+fn check(key: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{key} must be positive, got {v}")) }
+}
+
+impl FlightConfig {
+    pub const DEFAULT_TOML: &'static str = include_str!("../../../assets/flight.toml");
+
+    /// The shipped configuration (its files are compiled in and checked by a test).
+    pub fn default_flight() -> FlightConfig {
+        let f: FlightFile = toml::from_str(Self::DEFAULT_TOML).unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
+        let cfg = FlightConfig {
+            nominal_rig: RigConfig::default_rig(),
+            control: ControlConfig::default_control(),
+            estimation: EstimationConfig::parse(EstimationConfig::DEFAULT_TOML)
+                .unwrap_or_else(|e| panic!("assets/fsw_estimation.toml: {e}")),
+            executive: f.executive,
+            calibration: f.calibration,
+            modes: f.modes,
+            interlocks: f.interlocks,
+            moi_id: f.moi_id,
+            wheels: f.wheels,
+        };
+        cfg.validate().unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
+        cfg
+    }
+
+    /// Loads `path` and the files it names (relative to it).
+    pub fn load(path: &Path) -> Result<FlightConfig> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let f: FlightFile =
+            toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let read = |p: &Path| {
+            let p = base.join(p);
+            std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display())).map(|t| (p, t))
+        };
+        let nominal_rig = RigConfig::load(&base.join(&f.nominal_rig))?;
+        let (cp, ct) = read(&f.control)?;
+        let control = ControlConfig::parse(&ct).map_err(|e| anyhow!("{}: {e}", cp.display()))?;
+        let (ep, et) = read(&f.estimation)?;
+        let estimation = EstimationConfig::parse(&et).map_err(|e| anyhow!("{}: {e}", ep.display()))?;
+        let cfg = FlightConfig {
+            nominal_rig,
+            control,
+            estimation,
+            executive: f.executive,
+            calibration: f.calibration,
+            modes: f.modes,
+            interlocks: f.interlocks,
+            moi_id: f.moi_id,
+            wheels: f.wheels,
+        };
+        cfg.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        check("executive.period_s", self.executive.period_s)?;
+        if (self.executive.period_s - self.estimation.moi.period_s).abs() > 1e-12 {
+            return Err(format!(
+                "executive.period_s ({}) and the estimator's moi.period_s ({}) must agree",
+                self.executive.period_s, self.estimation.moi.period_s
+            ));
+        }
+        self.calibration.validate()?;
+        self.modes.validate()?;
+        self.interlocks.validate()?;
+        self.control.validate_at(self.executive.period_s)?;
+        self.estimation.validate()?;
+        let m = &self.moi_id;
+        check("moi_id.excite_s", m.excite_s)?;
+        check("moi_id.stabilise_s", m.stabilise_s)?;
+        for i in 0..3 {
+            if !(m.excitation_amplitude_n_m[i].is_finite() && m.excitation_amplitude_n_m[i] >= 0.0) {
+                return Err(format!("moi_id.excitation_amplitude_n_m[{i}] must be finite and >= 0"));
+            }
+            check(&format!("moi_id.excitation_frequency_hz[{i}]"), m.excitation_frequency_hz[i])?;
+        }
+        check("wheels.bias_gain_per_s", self.wheels.bias_gain_per_s)?;
+        check("wheels.speed_hold_gain_per_s", self.wheels.speed_hold_gain_per_s)
+    }
+}

@@ -1,0 +1,475 @@
+//! One tick of the flight software, a plain function of (state, raw inputs, commands) →
+//! (state, raw outputs, telemetry): read → calibrate → estimate → commands and mode manager →
+//! control → write. DESIGN.md, "Data flow on the platform".
+
+use super::calibration::Calibration;
+use super::config::FlightConfig;
+use super::control::pwpm::Pwpm;
+use super::control::stabilizer::{Gains, attitude_error, control_torque};
+use super::control::steering::{actuator_axes, cmg_steering, vscmg_steering};
+use super::control::wheel_servo::WheelAccelServo;
+use super::estimation::moi::{MoiEstimator, MoiSample};
+use super::estimation::{AttitudeEstimates, AttitudeEstimator, AttitudeSource as EstSource};
+use super::measurements::Measurements;
+use super::modes::{ModeInputs, ModeManager};
+use crate::hardware::{RawInputs, RawOutputs};
+use crate::model::cluster::{N_UNITS, Unit};
+use crate::model::thrusters::N_THRUSTERS;
+use nalgebra::{Matrix3x4, Quaternion, Vector3, Vector4};
+use shared::attitude::{Euler321, euler_from_quat, quat_from_euler, tilt};
+use shared::mode::{AttitudeSource, Command, CommandOutcome, Event, EventKind, Mode};
+use shared::telemetry::{ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, Telemetry};
+use shared::units::{DEG_TO_RAD, RPM_TO_RAD_S};
+
+/// An open-loop sine excitation added to the torque demand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Excitation {
+    amplitude_n_m: [f64; 3],
+    frequency_hz: [f64; 3],
+    t_end_s: f64,
+}
+
+/// What one tick produced besides its outputs.
+#[derive(Debug, Default)]
+pub struct TickReport {
+    pub events: Vec<Event>,
+    pub outcomes: Vec<(Command, CommandOutcome)>,
+}
+
+pub struct FlightSoftware {
+    cfg: FlightConfig,
+    units: [Unit; N_UNITS],
+    i_ws: [f64; N_UNITS],
+    calibration: Calibration,
+    attitude: AttitudeEstimator,
+    moi: MoiEstimator,
+    modes: ModeManager,
+    gains: Gains,
+    servo: WheelAccelServo,
+    pwpm: Pwpm,
+    target_q: Quaternion<f64>,
+    wheel_bias_rad_s: f64,
+    hold_speed: [f64; N_UNITS],
+    excitation: Option<Excitation>,
+    pulse: Option<(usize, f64)>,
+    rw_locked: bool,
+    moi_t0_s: f64,
+    seq: u64,
+    last_mode: Mode,
+}
+
+fn est_source(s: AttitudeSource) -> EstSource {
+    match s {
+        AttitudeSource::Dmu => EstSource::Dmu,
+        AttitudeSource::Mekf => EstSource::Mekf,
+    }
+}
+
+fn attitude_of(q: &Quaternion<f64>, omega: &Vector3<f64>) -> AttitudeEstimate {
+    let e = euler_from_quat(q);
+    AttitudeEstimate { q: [q.w, q.i, q.j, q.k], euler_rad: [e.phi, e.theta, e.psi], omega_rad_s: (*omega).into() }
+}
+
+/// Unit null vector of `M` (3×4, rank 3): the generalised cross product of its rows, sign fixed
+/// so that its largest component is positive. Wheel accelerations along it make no torque.
+fn null_vector(m: &Matrix3x4<f64>) -> Vector4<f64> {
+    let minor = |skip: usize| {
+        let cols: Vec<usize> = (0..4).filter(|&c| c != skip).collect();
+        nalgebra::Matrix3::from_fn(|r, c| m[(r, cols[c])]).determinant()
+    };
+    let n = Vector4::new(minor(0), -minor(1), minor(2), -minor(3));
+    let n = n / n.norm();
+    if n[n.iamax()] < 0.0 { -n } else { n }
+}
+
+impl FlightSoftware {
+    pub fn new(cfg: &FlightConfig) -> Result<FlightSoftware, String> {
+        cfg.validate()?;
+        let rig = &cfg.nominal_rig;
+        let cluster = rig.cluster();
+        let units = *cluster.units();
+        let i_ws = units.map(|u| u.wheel_spin);
+        let dt = cfg.executive.period_s;
+        let trcs = crate::model::thrusters::Trcs::new(&rig.thrusters, &crate::model::effects::Effects::NONE)?;
+        let valve_torque: [[f64; 3]; N_THRUSTERS] = std::array::from_fn(|i| {
+            (trcs.thrusters()[i].torque_arm_m * rig.thrusters.thrust_ref_n * rig.thrusters.set_level[i]).into()
+        });
+        Ok(FlightSoftware {
+            units,
+            i_ws,
+            calibration: Calibration::new(&cfg.calibration, &rig.sensors.dmu, rig.platform.gravity_m_s2),
+            attitude: AttitudeEstimator::new(&cfg.estimation, EstSource::Mekf),
+            moi: MoiEstimator::new(&cfg.estimation.moi),
+            modes: ModeManager::new(&cfg.modes, &cfg.interlocks),
+            gains: cfg.control.stabilizer,
+            servo: WheelAccelServo::new(&cfg.control.wheel_servo, dt, i_ws)?,
+            pwpm: Pwpm::new(&cfg.control.pwpm, &valve_torque, dt)?,
+            target_q: Quaternion::identity(),
+            wheel_bias_rad_s: 0.0,
+            hold_speed: [0.0; N_UNITS],
+            excitation: None,
+            pulse: None,
+            rw_locked: false,
+            moi_t0_s: 0.0,
+            seq: 0,
+            last_mode: Mode::Idle,
+            cfg: cfg.clone(),
+        })
+    }
+
+    pub fn mode(&self) -> Mode {
+        self.modes.mode()
+    }
+    pub fn config(&self) -> &FlightConfig {
+        &self.cfg
+    }
+    pub fn gains(&self) -> Gains {
+        self.gains
+    }
+
+    /// One tick. `commands` are applied after estimation, before control, in order.
+    pub fn tick(&mut self, raw: &RawInputs, commands: &[Command], timing: LoopTiming, report: &mut TickReport) -> (RawOutputs, Telemetry) {
+        let m = self.calibration.measurements(raw);
+        let est = self.attitude.tick(&m);
+        let sol = est.solution();
+        let tilt_rad = tilt(&sol.q);
+        let x = ModeInputs {
+            t_s: m.t_s,
+            tilt_rad,
+            wheel_speed_rad_s: m.wheel_speed_rad_s,
+            gamma_rad: m.gimbal_angle_rad,
+            gamma_dot_rad_s: m.gimbal_rate_rad_s,
+            supply_pressure_pa: m.supply_pressure_pa,
+            regulated_pressure_pa: m.regulated_pressure_pa,
+            gimbals_locked: self.rw_locked,
+        };
+        for c in commands {
+            let outcome = match self.apply(c, &x, &m, report) {
+                Ok(()) => CommandOutcome::Accepted,
+                Err(reason) => {
+                    report.events.push(Event {
+                        t_s: m.t_s,
+                        kind: if matches!(c, Command::SetMode { .. }) { EventKind::TransitionRefused } else { EventKind::CommandRejected },
+                        message: format!("{} rejected: {reason}", c.name()),
+                    });
+                    CommandOutcome::Rejected { reason }
+                }
+            };
+            report.outcomes.push((c.clone(), outcome));
+        }
+        if let Some(e) = self.modes.check(&x) {
+            report.events.push(e);
+        }
+        let mode = self.modes.mode();
+        if mode != self.last_mode {
+            self.enter(mode, &m);
+        }
+        self.last_mode = mode;
+
+        let (cmds, singularity) = self.control(mode, &m, &sol.q, &sol.omega);
+        let out = self.calibration.outputs(&cmds.wheel_torque_n_m, &cmds.gimbal_rate_rad_s, cmds.gimbal_lock, cmds.valves);
+
+        let moi = self.moi_tick(&m, &sol.q, &sol.omega, &cmds.wheel_accel_rad_s2);
+        let tel = self.telemetry(&m, &est, tilt_rad, cmds, singularity, moi, timing);
+        self.seq += 1;
+        (out, tel)
+    }
+
+    /// Resets the controllers' memories on a mode change.
+    fn enter(&mut self, mode: Mode, m: &Measurements) {
+        self.servo.reset();
+        self.pwpm.reset();
+        self.pulse = None;
+        match mode {
+            Mode::Rw => {}
+            Mode::MoiId => self.moi_t0_s = m.t_s,
+            Mode::Cmg | Mode::Vscmg => {
+                self.hold_speed = m.wheel_speed_rad_s;
+                self.rw_locked = false;
+            }
+            Mode::Idle | Mode::Safe | Mode::Thrusters => {
+                self.rw_locked = false;
+                self.excitation = None;
+                if self.moi.is_running() && !matches!(mode, Mode::Thrusters) {
+                    self.moi.stop();
+                }
+            }
+        }
+    }
+
+    fn apply(&mut self, c: &Command, x: &ModeInputs, m: &Measurements, report: &mut TickReport) -> Result<(), String> {
+        let t = x.t_s;
+        let finite = |v: &[f64]| v.iter().all(|a| a.is_finite());
+        match c {
+            Command::SetMode { mode, confirm } => {
+                let e = self.modes.request(*mode, *confirm, x)?;
+                report.events.push(e);
+            }
+            Command::SetGains { gains } => {
+                let g = Gains { gp: gains.gp, gr: gains.gr, gamma: gains.gamma };
+                g.validate()?;
+                self.gains = g;
+                report.events.push(Event { t_s: t, kind: EventKind::CommandAccepted, message: format!("gains set: {gains:?}") });
+            }
+            Command::SetAttitudeTarget { euler_deg } => {
+                if !finite(euler_deg) {
+                    return Err(format!("euler_deg must be finite, got {euler_deg:?}"));
+                }
+                let e = euler_deg.map(|a| a * DEG_TO_RAD);
+                let q = quat_from_euler(&Euler321 { phi: e[0], theta: e[1], psi: e[2] });
+                let trip = self.cfg.interlocks.tilt_trip_deg;
+                if tilt(&q) >= trip * DEG_TO_RAD {
+                    return Err(format!(
+                        "target tilt {:.1}° is at or beyond the {trip}° tilt interlock",
+                        tilt(&q) / DEG_TO_RAD
+                    ));
+                }
+                self.target_q = q;
+            }
+            Command::SetWheelBias { rpm } => {
+                let limit = 0.5 * self.cfg.interlocks.wheel_overspeed_rpm;
+                if !(rpm.is_finite() && rpm.abs() <= limit) {
+                    return Err(format!("rpm must be within ±{limit} (half the overspeed trip), got {rpm}"));
+                }
+                self.wheel_bias_rad_s = rpm * RPM_TO_RAD_S;
+            }
+            Command::StartMoi => {
+                if self.modes.mode() != Mode::MoiId {
+                    return Err(format!("start_moi needs moi_id mode (now {})", self.modes.mode().name()));
+                }
+                self.moi.start();
+                report.events.push(Event { t_s: t, kind: EventKind::Estimation, message: "MOI estimation started".into() });
+            }
+            Command::StopMoi => {
+                self.moi.stop();
+                report.events.push(Event { t_s: t, kind: EventKind::Estimation, message: "MOI estimation stopped".into() });
+            }
+            Command::Excitation { amplitude_n_m, frequency_hz, duration_s } => {
+                if !(finite(amplitude_n_m) && amplitude_n_m.iter().all(|a| a.abs() <= 0.3)) {
+                    return Err(format!("amplitude_n_m must be finite and within ±0.3 N m per axis, got {amplitude_n_m:?}"));
+                }
+                if !(frequency_hz.is_finite() && *frequency_hz > 0.0 && *frequency_hz <= 5.0) {
+                    return Err(format!("frequency_hz must be in (0, 5], got {frequency_hz}"));
+                }
+                if !(duration_s.is_finite() && *duration_s > 0.0 && *duration_s <= 600.0) {
+                    return Err(format!("duration_s must be in (0, 600], got {duration_s}"));
+                }
+                if !self.modes.mode().is_active() {
+                    return Err(format!("excitation needs an active mode (now {})", self.modes.mode().name()));
+                }
+                self.excitation =
+                    Some(Excitation { amplitude_n_m: *amplitude_n_m, frequency_hz: [*frequency_hz; 3], t_end_s: t + duration_s });
+            }
+            Command::ThrusterPulse { valve, duration_s, confirm } => {
+                if self.modes.mode() != Mode::Thrusters {
+                    return Err(format!("thruster_pulse needs thrusters mode (now {})", self.modes.mode().name()));
+                }
+                if *valve >= N_THRUSTERS {
+                    return Err(format!("valve must be 0..{}, got {valve}", N_THRUSTERS - 1));
+                }
+                let min = self.cfg.control.pwpm.min_pulse_ticks(self.cfg.executive.period_s) as f64 * self.cfg.executive.period_s;
+                if !(duration_s.is_finite() && *duration_s >= min - 1e-9 && *duration_s <= 1.0) {
+                    return Err(format!("duration_s must be within [{min}, 1] s (the valves' minimum pulse), got {duration_s}"));
+                }
+                if !confirm {
+                    return Err("a thruster pulse is hazardous: send it again with confirm: true".into());
+                }
+                self.pulse = Some((*valve, t + duration_s));
+            }
+            Command::OverrideInterlock { interlock, overridden, confirm } => {
+                let e = self.modes.set_override(*interlock, *overridden, *confirm, t)?;
+                report.events.push(e);
+            }
+            Command::SetAttitudeSource { source } => self.attitude.select(est_source(*source)),
+            Command::Safe => {
+                let e = self.modes.safe(t, "safe commanded");
+                report.events.push(e);
+            }
+            Command::Abort => {
+                self.excitation = None;
+                self.pulse = None;
+                self.moi.stop();
+                let e = self.modes.safe(t, "abort commanded");
+                report.events.push(e);
+            }
+        }
+        let _ = m;
+        Ok(())
+    }
+
+    fn excitation_torque(&mut self, t: f64) -> Vector3<f64> {
+        match self.excitation {
+            Some(e) if t < e.t_end_s => Vector3::from_fn(|i, _| {
+                e.amplitude_n_m[i] * (2.0 * std::f64::consts::PI * e.frequency_hz[i] * t).sin()
+            }),
+            Some(_) => {
+                self.excitation = None;
+                Vector3::zeros()
+            }
+            None => Vector3::zeros(),
+        }
+    }
+
+    /// The actuator commands of `mode`, and the CMG singularity measure.
+    fn control(&mut self, mode: Mode, m: &Measurements, q: &Quaternion<f64>, omega: &Vector3<f64>) -> (ActuatorCommands, f64) {
+        let t = m.t_s;
+        let mut c = ActuatorCommands { gimbal_lock: [true; N_UNITS], ..ActuatorCommands::default() };
+        let alpha = attitude_error(q, &self.target_q);
+        let mut tau = control_torque(&self.gains, &alpha, omega) + self.excitation_torque(t);
+        let mut singularity = 0.0;
+        let lock = self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD;
+        match mode {
+            Mode::Idle | Mode::Safe => return (c, singularity),
+            Mode::Rw | Mode::MoiId => {
+                if !self.rw_locked {
+                    let mc = &self.cfg.modes;
+                    let mut done = true;
+                    for k in 0..N_UNITS {
+                        let err = lock - m.gimbal_angle_rad[k];
+                        let max = mc.slew_max_rate_deg_s * DEG_TO_RAD;
+                        c.gimbal_rate_rad_s[k] = (mc.slew_gain_per_s * err).clamp(-max, max);
+                        done &= err.abs() <= mc.lock_tolerance_deg * DEG_TO_RAD
+                            && m.gimbal_rate_rad_s[k].abs() <= mc.lock_rate_tolerance_deg_s * DEG_TO_RAD;
+                    }
+                    c.gimbal_lock = [false; N_UNITS];
+                    if done {
+                        self.rw_locked = true;
+                        c.gimbal_rate_rad_s = [0.0; N_UNITS];
+                        c.gimbal_lock = [true; N_UNITS];
+                    }
+                }
+                if mode == Mode::MoiId {
+                    let cyc = &self.cfg.moi_id;
+                    let phase = (t - self.moi_t0_s).rem_euclid(cyc.excite_s + cyc.stabilise_s);
+                    if phase < cyc.excite_s {
+                        tau = Vector3::from_fn(|i, _| {
+                            cyc.excitation_amplitude_n_m[i]
+                                * (2.0 * std::f64::consts::PI * cyc.excitation_frequency_hz[i] * (t - self.moi_t0_s)).sin()
+                        });
+                    }
+                }
+                // RW geometry: the lock angle once locked (the potentiometers are noisy), measured while slewing.
+                let gamma = if self.rw_locked { [lock; N_UNITS] } else { m.gimbal_angle_rad };
+                let (a_s, _) = actuator_axes(&self.units, &gamma);
+                let mut mm = a_s;
+                for k in 0..N_UNITS {
+                    mm.column_mut(k).scale_mut(self.i_ws[k]);
+                }
+                let w = Vector4::from(m.wheel_speed_rad_s);
+                let h_w = mm * w;
+                // Eq. 14: Ω̇_c = −(A_s I_ws)† [ω × A_s I_ws Ω + u]; u = Eq. 11 (+ excitation).
+                let rhs = omega.cross(&h_w) + tau;
+                let mut accel = Vector4::zeros();
+                if let Some(inv) = (mm * mm.transpose()).try_inverse() {
+                    accel = -(mm.transpose() * inv * rhs);
+                }
+                let n = null_vector(&mm);
+                accel += n * (self.cfg.wheels.bias_gain_per_s * (self.wheel_bias_rad_s - n.dot(&w)));
+                c.wheel_accel_rad_s2 = accel.into();
+                c.wheel_torque_n_m = self.servo.step(&c.wheel_accel_rad_s2, &m.wheel_speed_rad_s).torque_nm;
+            }
+            Mode::Cmg | Mode::Vscmg => {
+                c.gimbal_lock = [false; N_UNITS];
+                let (a_s, a_t) = actuator_axes(&self.units, &m.gimbal_angle_rad);
+                let h_w: Vector3<f64> = (0..N_UNITS).map(|k| a_s.column(k) * (self.i_ws[k] * m.wheel_speed_rad_s[k])).sum();
+                // The cluster must supply −ḣ = u + ω × h (Eq. 1 with Eq. 10's u).
+                let demand = tau + omega.cross(&h_w);
+                let sc = &self.cfg.control.steering;
+                let hold: [f64; N_UNITS] = std::array::from_fn(|k| {
+                    self.cfg.wheels.speed_hold_gain_per_s * (self.hold_speed[k] - m.wheel_speed_rad_s[k])
+                });
+                if mode == Mode::Cmg {
+                    let s = cmg_steering(sc, &demand, &a_t, &self.i_ws, &m.wheel_speed_rad_s);
+                    c.gimbal_rate_rad_s = s.gamma_dot;
+                    c.wheel_accel_rad_s2 = hold;
+                    singularity = s.singularity;
+                } else {
+                    let s = vscmg_steering(sc, &demand, &a_s, &a_t, &self.i_ws, &m.wheel_speed_rad_s);
+                    c.gimbal_rate_rad_s = s.gamma_dot;
+                    c.wheel_accel_rad_s2 = s.wheel_accel;
+                    singularity = s.singularity;
+                }
+                c.wheel_torque_n_m = self.servo.step(&c.wheel_accel_rad_s2, &m.wheel_speed_rad_s).torque_nm;
+            }
+            Mode::Thrusters => {
+                let p = self.pwpm.step(&tau);
+                c.valves = p.valves;
+                if let Some((v, end)) = self.pulse {
+                    if t < end {
+                        c.valves = [false; N_THRUSTERS];
+                        c.valves[v] = true;
+                    } else {
+                        self.pulse = None;
+                    }
+                }
+            }
+        }
+        c.torque_demand_n_m = tau.into();
+        (c, singularity)
+    }
+
+    fn moi_tick(&mut self, m: &Measurements, q: &Quaternion<f64>, omega: &Vector3<f64>, accel: &[f64; N_UNITS]) -> MoiEstimate {
+        let lock = self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD;
+        let (a_s, _) = actuator_axes(&self.units, &[lock; N_UNITS]);
+        let s = MoiSample {
+            omega: *omega,
+            euler: euler_from_quat(q),
+            a_s,
+            i_ws: self.i_ws,
+            wheel_speed: m.wheel_speed_rad_s,
+            wheel_accel: *accel,
+        };
+        let e = self.moi.tick(&s);
+        MoiEstimate {
+            running: e.running,
+            x: std::array::from_fn(|i| e.x[i]),
+            sigma: e.std_dev.iter().all(|v| v.is_finite()).then(|| std::array::from_fn(|i| e.std_dev[i])),
+            condition_number: e.conditioning.scaled.is_finite().then_some(e.conditioning.scaled),
+            samples: e.updates,
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn telemetry(
+        &self,
+        m: &Measurements,
+        est: &AttitudeEstimates,
+        tilt_rad: f64,
+        commands: ActuatorCommands,
+        singularity: f64,
+        moi: MoiEstimate,
+        timing: LoopTiming,
+    ) -> Telemetry {
+        let sol = est.solution();
+        let active = self.modes.active();
+        Telemetry {
+            seq: self.seq,
+            t_s: m.t_s,
+            mode: self.modes.mode(),
+            attitude: attitude_of(&sol.q, &sol.omega),
+            attitude_dmu: attitude_of(&est.dmu.q, &est.dmu.omega),
+            attitude_mekf: attitude_of(&est.mekf.q, &est.mekf.omega),
+            target_q: [self.target_q.w, self.target_q.i, self.target_q.j, self.target_q.k],
+            wheel_speed_rad_s: m.wheel_speed_rad_s,
+            gamma_rad: m.gimbal_angle_rad,
+            gamma_dot_rad_s: m.gimbal_rate_rad_s,
+            commands,
+            supply_pressure_pa: m.supply_pressure_pa,
+            regulated_pressure_pa: m.regulated_pressure_pa,
+            moi,
+            health: Health {
+                tilt_rad,
+                tilt_interlock: active[0],
+                wheel_overspeed: active[1],
+                gimbal_travel: active[2],
+                low_supply_pressure: active[3],
+                overridden: self.modes.overridden(),
+                sun_present: m.sun_angles_rad.is_some(),
+                dmu_bad_frames: self.calibration.bad_dmu_frames(),
+                singularity_measure: singularity,
+            },
+            timing,
+            truth: None,
+        }
+    }
+}

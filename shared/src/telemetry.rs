@@ -1,0 +1,116 @@
+//! The telemetry frame: one per 200 Hz tick, recorded in every session and (with the link) sent
+//! to the ground station. Plain arrays, SI units, names carry the unit.
+
+use crate::mode::Mode;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// An attitude estimate: quaternion (scalar first, body from inertial) and its 3-2-1 Euler angles.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AttitudeEstimate {
+    pub q: [f64; 4],
+    /// φ, θ, ψ [rad].
+    pub euler_rad: [f64; 3],
+    /// Body rates p, q, r [rad/s].
+    pub omega_rad_s: [f64; 3],
+}
+
+/// Mass-property identification (paper Eq. 7–9, Figs 16–17).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MoiEstimate {
+    pub running: bool,
+    /// X = [Ix Ixy Ixz Iy Iyz Iz] [kg m²] and [mg rx, mg ry, mg rz] [N m].
+    pub x: [f64; 9],
+    /// 1σ of each element of X; `None` until there are more equations than unknowns.
+    pub sigma: Option<[f64; 9]>,
+    /// Condition number of the regressor (Fig. 17); `None` until it can be computed.
+    pub condition_number: Option<f64>,
+    /// Samples used so far.
+    pub samples: u64,
+}
+
+/// What the flight software commanded this tick, in engineering units.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorCommands {
+    pub wheel_torque_n_m: [f64; 4],
+    /// Ω̇_c of Eq. 14 / the steering law [rad/s²].
+    pub wheel_accel_rad_s2: [f64; 4],
+    pub gimbal_rate_rad_s: [f64; 4],
+    pub gimbal_lock: [bool; 4],
+    pub valves: [bool; 8],
+    /// Control torque demand of Eq. 11 [N m].
+    pub torque_demand_n_m: [f64; 3],
+}
+
+/// Interlock and health flags.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Health {
+    /// Tilt from level [rad] (estimated).
+    pub tilt_rad: f64,
+    pub tilt_interlock: bool,
+    pub wheel_overspeed: bool,
+    pub gimbal_travel: bool,
+    pub low_supply_pressure: bool,
+    /// Interlocks the operator has overridden (names).
+    pub overridden: [bool; 4],
+    pub sun_present: bool,
+    /// DMU frames that failed their checks since start.
+    pub dmu_bad_frames: u64,
+    /// CMG singularity measure m = sqrt(det(B Bᵀ)) (CMG/VSCMG modes).
+    pub singularity_measure: f64,
+}
+
+/// Loop timing of the executive.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoopTiming {
+    /// Wall time this tick took [s].
+    pub tick_s: f64,
+    /// Deviation of this tick's start from its schedule [s] (real-time runs; 0 in batch).
+    pub jitter_s: f64,
+    pub overruns: u64,
+}
+
+/// The true state of the simulated rig (never on real hardware).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TruthFrame {
+    pub attitude: AttitudeEstimate,
+    pub gamma_rad: [f64; 4],
+    pub gamma_dot_rad_s: [f64; 4],
+    pub wheel_speed_rad_s: [f64; 4],
+    pub supply_pressure_pa: f64,
+    pub regulated_pressure_pa: f64,
+    pub bearing_stop: bool,
+}
+
+/// One telemetry frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Telemetry {
+    pub seq: u64,
+    pub t_s: f64,
+    pub mode: Mode,
+    /// The estimate the controllers use (the selected source).
+    pub attitude: AttitudeEstimate,
+    /// The paper's path: DMU Euler angles + RG02 rates.
+    pub attitude_dmu: AttitudeEstimate,
+    /// Multiplicative EKF on gyro + sun sensor + magnetometer.
+    pub attitude_mekf: AttitudeEstimate,
+    /// Attitude target (Euler parameters, scalar first).
+    pub target_q: [f64; 4],
+    pub wheel_speed_rad_s: [f64; 4],
+    pub gamma_rad: [f64; 4],
+    pub gamma_dot_rad_s: [f64; 4],
+    pub commands: ActuatorCommands,
+    pub supply_pressure_pa: f64,
+    pub regulated_pressure_pa: f64,
+    pub moi: MoiEstimate,
+    pub health: Health,
+    pub timing: LoopTiming,
+    pub truth: Option<TruthFrame>,
+}
