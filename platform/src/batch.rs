@@ -45,14 +45,16 @@ pub fn run(exp: &Experiment, flight: &FlightConfig, opts: BatchOptions) -> Resul
     let fsw = FlightSoftware::new(flight).map_err(|e| anyhow!("flight software: {e}"))?;
     let (thread, sink) = match opts.out_dir {
         Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the sessions folder", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create the sessions folder", dir.display()))?;
             let id = SessionInfo::unique_id(&exp.name);
             let path = dir.join(format!("{id}.mcap"));
             let info = SessionInfo::new(id)
                 .with_config("experiment", &serde_json::json!({ "name": exp.name, "description": exp.description, "duration_s": exp.duration_s, "seed": exp.seed, "steps": exp.steps }))?
                 .with_config("rig", &exp.rig)?
                 .with_config("kind", &"batch")?;
-            let rc = RecorderConfig::from_toml(RecorderConfig::DEFAULT_TOML).map_err(|e| anyhow!("recorder config: {e}"))?;
+            let rc =
+                RecorderConfig::from_toml(RecorderConfig::DEFAULT_TOML).map_err(|e| anyhow!("recorder config: {e}"))?;
             let mut rec = Recorder::create_with(&path, info, &rc)?;
             let channels = Channels::add(&mut rec)?;
             let thread = RecorderThread::spawn(rec, rc.queue_capacity_records)?;

@@ -114,7 +114,12 @@ impl<H: Hardware> Executive<H> {
     }
 
     /// One tick with the operator's `commands` (from `source`), `timing` of the previous tick.
-    pub fn tick(&mut self, commands: &[Command], source: &str, timing: LoopTiming) -> Result<TickResult, HardwareError> {
+    pub fn tick(
+        &mut self,
+        commands: &[Command],
+        source: &str,
+        timing: LoopTiming,
+    ) -> Result<TickResult, HardwareError> {
         let raw = self.hw.read()?;
         let truth = self.hw.truth();
         self.report.events.clear();
@@ -132,7 +137,12 @@ impl<H: Hardware> Executive<H> {
                 s.send(s.channels.truth, t, SessionMessage::Truth(tr));
             }
             for (command, outcome) in &self.report.outcomes {
-                let r = CommandRecord { t_s: t, source: source.to_string(), command: command.clone(), outcome: outcome.clone() };
+                let r = CommandRecord {
+                    t_s: t,
+                    source: source.to_string(),
+                    command: command.clone(),
+                    outcome: outcome.clone(),
+                };
                 s.send(s.channels.commands, t, SessionMessage::Command(Box::new(r)));
             }
             for e in &self.report.events {

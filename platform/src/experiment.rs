@@ -92,7 +92,12 @@ impl Experiment {
         let mut steps = f.at;
         for (i, s) in steps.iter().enumerate() {
             if !(s.t_s.is_finite() && s.t_s >= 0.0 && s.t_s <= f.duration_s) {
-                bail!("at[{i}] ({}): t_s must be within [0, duration_s = {}], got {}", s.command.name(), f.duration_s, s.t_s);
+                bail!(
+                    "at[{i}] ({}): t_s must be within [0, duration_s = {}], got {}",
+                    s.command.name(),
+                    f.duration_s,
+                    s.t_s
+                );
             }
         }
         steps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));

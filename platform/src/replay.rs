@@ -23,10 +23,14 @@ pub struct ReplayReport {
 /// Replays `path` through a fresh flight software built from `flight`.
 pub fn replay_session(path: &Path, flight: &FlightConfig) -> Result<ReplayReport> {
     let s = Session::open(path)?;
-    let inputs: Vec<RawInputs> = s.messages_as::<RawInputs>(topics::RAW_INPUTS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
-    let outputs: Vec<RawOutputs> = s.messages_as::<RawOutputs>(topics::RAW_OUTPUTS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
-    let telemetry: Vec<Telemetry> = s.messages_as::<Telemetry>(topics::TELEMETRY)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
-    let commands: Vec<CommandRecord> = s.messages_as::<CommandRecord>(topics::COMMANDS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
+    let inputs: Vec<RawInputs> =
+        s.messages_as::<RawInputs>(topics::RAW_INPUTS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
+    let outputs: Vec<RawOutputs> =
+        s.messages_as::<RawOutputs>(topics::RAW_OUTPUTS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
+    let telemetry: Vec<Telemetry> =
+        s.messages_as::<Telemetry>(topics::TELEMETRY)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
+    let commands: Vec<CommandRecord> =
+        s.messages_as::<CommandRecord>(topics::COMMANDS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
     if inputs.is_empty() {
         return Err(anyhow!("{}: no {} messages to replay", path.display(), topics::RAW_INPUTS));
     }

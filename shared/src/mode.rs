@@ -25,8 +25,7 @@ pub enum Mode {
 }
 
 impl Mode {
-    pub const ALL: [Mode; 7] =
-        [Mode::Idle, Mode::Safe, Mode::Rw, Mode::Cmg, Mode::Vscmg, Mode::Thrusters, Mode::MoiId];
+    pub const ALL: [Mode; 7] = [Mode::Idle, Mode::Safe, Mode::Rw, Mode::Cmg, Mode::Vscmg, Mode::Thrusters, Mode::MoiId];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -84,17 +83,27 @@ pub enum Command {
         confirm: bool,
     },
     /// Replace the Eq. 11 gains (checked against its condition).
-    SetGains { gains: GainSet },
+    SetGains {
+        gains: GainSet,
+    },
     /// Attitude set-point, 3-2-1 Euler angles [deg].
-    SetAttitudeTarget { euler_deg: [f64; 3] },
+    SetAttitudeTarget {
+        euler_deg: [f64; 3],
+    },
     /// Null-space wheel speed in RW mode (momentum-free bias) [rpm].
-    SetWheelBias { rpm: f64 },
+    SetWheelBias {
+        rpm: f64,
+    },
     /// Start or stop the mass-property estimator (the RLS of Eq. 9).
     StartMoi,
     StopMoi,
     /// Open-loop excitation added to the control torque for `duration_s`: a sine of amplitude
     /// `amplitude_n_m` per axis at `frequency_hz`.
-    Excitation { amplitude_n_m: [f64; 3], frequency_hz: f64, duration_s: f64 },
+    Excitation {
+        amplitude_n_m: [f64; 3],
+        frequency_hz: f64,
+        duration_s: f64,
+    },
     /// One thruster pulse (valve 0..7) of `duration_s`, Thrusters mode only; needs confirm.
     ThrusterPulse {
         valve: usize,
@@ -110,7 +119,9 @@ pub enum Command {
         confirm: bool,
     },
     /// Select the attitude estimate the controllers use.
-    SetAttitudeSource { source: AttitudeSource },
+    SetAttitudeSource {
+        source: AttitudeSource,
+    },
     /// Go to Safe now.
     Safe,
     /// Stop everything now: Safe, and cancel excitation, pulses and identification.

@@ -25,7 +25,10 @@ impl Linear {
             return Err(format!("calibration.{key}.zero_v must be finite, got {}", self.zero_v));
         }
         if !(self.scale_v_per_unit.is_finite() && self.scale_v_per_unit != 0.0) {
-            return Err(format!("calibration.{key}.scale_v_per_unit must be finite and nonzero, got {}", self.scale_v_per_unit));
+            return Err(format!(
+                "calibration.{key}.scale_v_per_unit must be finite and nonzero, got {}",
+                self.scale_v_per_unit
+            ));
         }
         Ok(())
     }
@@ -115,7 +118,8 @@ impl Calibration {
                 None
             }
         };
-        let v3 = |v: &[f64; 3], l: &Linear, scale: f64| Vector3::new(l.apply(v[0]), l.apply(v[1]), l.apply(v[2])) * scale;
+        let v3 =
+            |v: &[f64; 3], l: &Linear, scale: f64| Vector3::new(l.apply(v[0]), l.apply(v[1]), l.apply(v[2])) * scale;
         let bias = Vector3::from(c.rate_gyro_bias_deg_s) * DEG_TO_RAD;
         Measurements {
             t_s: raw.t_s,

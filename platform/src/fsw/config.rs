@@ -4,6 +4,7 @@
 
 use super::calibration::CalibrationConfig;
 use super::control::ControlConfig;
+use super::control::stabilizer::Gains;
 use super::estimation::EstimationConfig;
 use super::modes::{InterlocksConfig, ModesConfig};
 use crate::config::RigConfig;
@@ -47,6 +48,7 @@ struct FlightFile {
     interlocks: InterlocksConfig,
     moi_id: MoiIdConfig,
     wheels: WheelsConfig,
+    thruster_gains: Gains,
 }
 
 /// The loaded flight configuration.
@@ -61,6 +63,8 @@ pub struct FlightConfig {
     pub interlocks: InterlocksConfig,
     pub moi_id: MoiIdConfig,
     pub wheels: WheelsConfig,
+    /// Eq. 11 gains of thruster mode.
+    pub thruster_gains: Gains,
 }
 
 fn check(key: &str, v: f64) -> Result<(), String> {
@@ -84,6 +88,7 @@ impl FlightConfig {
             interlocks: f.interlocks,
             moi_id: f.moi_id,
             wheels: f.wheels,
+            thruster_gains: f.thruster_gains,
         };
         cfg.validate().unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
         cfg
@@ -114,6 +119,7 @@ impl FlightConfig {
             interlocks: f.interlocks,
             moi_id: f.moi_id,
             wheels: f.wheels,
+            thruster_gains: f.thruster_gains,
         };
         cfg.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(cfg)
@@ -141,6 +147,7 @@ impl FlightConfig {
             }
             check(&format!("moi_id.excitation_frequency_hz[{i}]"), m.excitation_frequency_hz[i])?;
         }
+        self.thruster_gains.validate().map_err(|e| format!("thruster_gains: {e}"))?;
         check("wheels.bias_gain_per_s", self.wheels.bias_gain_per_s)?;
         check("wheels.speed_hold_gain_per_s", self.wheels.speed_hold_gain_per_s)
     }

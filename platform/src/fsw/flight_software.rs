@@ -128,7 +128,13 @@ impl FlightSoftware {
     }
 
     /// One tick. `commands` are applied after estimation, before control, in order.
-    pub fn tick(&mut self, raw: &RawInputs, commands: &[Command], timing: LoopTiming, report: &mut TickReport) -> (RawOutputs, Telemetry) {
+    pub fn tick(
+        &mut self,
+        raw: &RawInputs,
+        commands: &[Command],
+        timing: LoopTiming,
+        report: &mut TickReport,
+    ) -> (RawOutputs, Telemetry) {
         let m = self.calibration.measurements(raw);
         let est = self.attitude.tick(&m);
         let sol = est.solution();
@@ -149,7 +155,11 @@ impl FlightSoftware {
                 Err(reason) => {
                     report.events.push(Event {
                         t_s: m.t_s,
-                        kind: if matches!(c, Command::SetMode { .. }) { EventKind::TransitionRefused } else { EventKind::CommandRejected },
+                        kind: if matches!(c, Command::SetMode { .. }) {
+                            EventKind::TransitionRefused
+                        } else {
+                            EventKind::CommandRejected
+                        },
                         message: format!("{} rejected: {reason}", c.name()),
                     });
                     CommandOutcome::Rejected { reason }
@@ -167,7 +177,8 @@ impl FlightSoftware {
         self.last_mode = mode;
 
         let (cmds, singularity) = self.control(mode, &m, &sol.q, &sol.omega);
-        let out = self.calibration.outputs(&cmds.wheel_torque_n_m, &cmds.gimbal_rate_rad_s, cmds.gimbal_lock, cmds.valves);
+        let out =
+            self.calibration.outputs(&cmds.wheel_torque_n_m, &cmds.gimbal_rate_rad_s, cmds.gimbal_lock, cmds.valves);
 
         let moi = self.moi_tick(&m, &sol.q, &sol.omega, &cmds.wheel_accel_rad_s2);
         let tel = self.telemetry(&m, &est, tilt_rad, cmds, singularity, moi, timing);
@@ -209,7 +220,11 @@ impl FlightSoftware {
                 let g = Gains { gp: gains.gp, gr: gains.gr, gamma: gains.gamma };
                 g.validate()?;
                 self.gains = g;
-                report.events.push(Event { t_s: t, kind: EventKind::CommandAccepted, message: format!("gains set: {gains:?}") });
+                report.events.push(Event {
+                    t_s: t,
+                    kind: EventKind::CommandAccepted,
+                    message: format!("gains set: {gains:?}"),
+                });
             }
             Command::SetAttitudeTarget { euler_deg } => {
                 if !finite(euler_deg) {
@@ -238,15 +253,25 @@ impl FlightSoftware {
                     return Err(format!("start_moi needs moi_id mode (now {})", self.modes.mode().name()));
                 }
                 self.moi.start();
-                report.events.push(Event { t_s: t, kind: EventKind::Estimation, message: "MOI estimation started".into() });
+                report.events.push(Event {
+                    t_s: t,
+                    kind: EventKind::Estimation,
+                    message: "MOI estimation started".into(),
+                });
             }
             Command::StopMoi => {
                 self.moi.stop();
-                report.events.push(Event { t_s: t, kind: EventKind::Estimation, message: "MOI estimation stopped".into() });
+                report.events.push(Event {
+                    t_s: t,
+                    kind: EventKind::Estimation,
+                    message: "MOI estimation stopped".into(),
+                });
             }
             Command::Excitation { amplitude_n_m, frequency_hz, duration_s } => {
                 if !(finite(amplitude_n_m) && amplitude_n_m.iter().all(|a| a.abs() <= 0.3)) {
-                    return Err(format!("amplitude_n_m must be finite and within ±0.3 N m per axis, got {amplitude_n_m:?}"));
+                    return Err(format!(
+                        "amplitude_n_m must be finite and within ±0.3 N m per axis, got {amplitude_n_m:?}"
+                    ));
                 }
                 if !(frequency_hz.is_finite() && *frequency_hz > 0.0 && *frequency_hz <= 5.0) {
                     return Err(format!("frequency_hz must be in (0, 5], got {frequency_hz}"));
@@ -257,8 +282,11 @@ impl FlightSoftware {
                 if !self.modes.mode().is_active() {
                     return Err(format!("excitation needs an active mode (now {})", self.modes.mode().name()));
                 }
-                self.excitation =
-                    Some(Excitation { amplitude_n_m: *amplitude_n_m, frequency_hz: [*frequency_hz; 3], t_end_s: t + duration_s });
+                self.excitation = Some(Excitation {
+                    amplitude_n_m: *amplitude_n_m,
+                    frequency_hz: [*frequency_hz; 3],
+                    t_end_s: t + duration_s,
+                });
             }
             Command::ThrusterPulse { valve, duration_s, confirm } => {
                 if self.modes.mode() != Mode::Thrusters {
@@ -267,9 +295,12 @@ impl FlightSoftware {
                 if *valve >= N_THRUSTERS {
                     return Err(format!("valve must be 0..{}, got {valve}", N_THRUSTERS - 1));
                 }
-                let min = self.cfg.control.pwpm.min_pulse_ticks(self.cfg.executive.period_s) as f64 * self.cfg.executive.period_s;
+                let min = self.cfg.control.pwpm.min_pulse_ticks(self.cfg.executive.period_s) as f64
+                    * self.cfg.executive.period_s;
                 if !(duration_s.is_finite() && *duration_s >= min - 1e-9 && *duration_s <= 1.0) {
-                    return Err(format!("duration_s must be within [{min}, 1] s (the valves' minimum pulse), got {duration_s}"));
+                    return Err(format!(
+                        "duration_s must be within [{min}, 1] s (the valves' minimum pulse), got {duration_s}"
+                    ));
                 }
                 if !confirm {
                     return Err("a thruster pulse is hazardous: send it again with confirm: true".into());
@@ -299,9 +330,9 @@ impl FlightSoftware {
 
     fn excitation_torque(&mut self, t: f64) -> Vector3<f64> {
         match self.excitation {
-            Some(e) if t < e.t_end_s => Vector3::from_fn(|i, _| {
-                e.amplitude_n_m[i] * (2.0 * std::f64::consts::PI * e.frequency_hz[i] * t).sin()
-            }),
+            Some(e) if t < e.t_end_s => {
+                Vector3::from_fn(|i, _| e.amplitude_n_m[i] * (2.0 * std::f64::consts::PI * e.frequency_hz[i] * t).sin())
+            }
             Some(_) => {
                 self.excitation = None;
                 Vector3::zeros()
@@ -311,11 +342,18 @@ impl FlightSoftware {
     }
 
     /// The actuator commands of `mode`, and the CMG singularity measure.
-    fn control(&mut self, mode: Mode, m: &Measurements, q: &Quaternion<f64>, omega: &Vector3<f64>) -> (ActuatorCommands, f64) {
+    fn control(
+        &mut self,
+        mode: Mode,
+        m: &Measurements,
+        q: &Quaternion<f64>,
+        omega: &Vector3<f64>,
+    ) -> (ActuatorCommands, f64) {
         let t = m.t_s;
         let mut c = ActuatorCommands { gimbal_lock: [true; N_UNITS], ..ActuatorCommands::default() };
         let alpha = attitude_error(q, &self.target_q);
-        let mut tau = control_torque(&self.gains, &alpha, omega) + self.excitation_torque(t);
+        let gains = if mode == Mode::Thrusters { &self.cfg.thruster_gains } else { &self.gains };
+        let mut tau = control_torque(gains, &alpha, omega) + self.excitation_torque(t);
         let mut singularity = 0.0;
         let lock = self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD;
         match mode {
@@ -344,7 +382,8 @@ impl FlightSoftware {
                     if phase < cyc.excite_s {
                         tau = Vector3::from_fn(|i, _| {
                             cyc.excitation_amplitude_n_m[i]
-                                * (2.0 * std::f64::consts::PI * cyc.excitation_frequency_hz[i] * (t - self.moi_t0_s)).sin()
+                                * (2.0 * std::f64::consts::PI * cyc.excitation_frequency_hz[i] * (t - self.moi_t0_s))
+                                    .sin()
                         });
                     }
                 }
@@ -371,7 +410,8 @@ impl FlightSoftware {
             Mode::Cmg | Mode::Vscmg => {
                 c.gimbal_lock = [false; N_UNITS];
                 let (a_s, a_t) = actuator_axes(&self.units, &m.gimbal_angle_rad);
-                let h_w: Vector3<f64> = (0..N_UNITS).map(|k| a_s.column(k) * (self.i_ws[k] * m.wheel_speed_rad_s[k])).sum();
+                let h_w: Vector3<f64> =
+                    (0..N_UNITS).map(|k| a_s.column(k) * (self.i_ws[k] * m.wheel_speed_rad_s[k])).sum();
                 // The cluster must supply −ḣ = u + ω × h (Eq. 1 with Eq. 10's u).
                 let demand = tau + omega.cross(&h_w);
                 let sc = &self.cfg.control.steering;
@@ -408,7 +448,13 @@ impl FlightSoftware {
         (c, singularity)
     }
 
-    fn moi_tick(&mut self, m: &Measurements, q: &Quaternion<f64>, omega: &Vector3<f64>, accel: &[f64; N_UNITS]) -> MoiEstimate {
+    fn moi_tick(
+        &mut self,
+        m: &Measurements,
+        q: &Quaternion<f64>,
+        omega: &Vector3<f64>,
+        accel: &[f64; N_UNITS],
+    ) -> MoiEstimate {
         let lock = self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD;
         let (a_s, _) = actuator_axes(&self.units, &[lock; N_UNITS]);
         let s = MoiSample {

@@ -48,7 +48,10 @@ fn positive(key: &str, v: f64) -> Result<(), String> {
 impl ModesConfig {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.rw_lock_angle_deg.is_finite() && self.rw_lock_angle_deg.abs() <= 100.0) {
-            return Err(format!("modes.rw_lock_angle_deg must be within the ±100° travel, got {}", self.rw_lock_angle_deg));
+            return Err(format!(
+                "modes.rw_lock_angle_deg must be within the ±100° travel, got {}",
+                self.rw_lock_angle_deg
+            ));
         }
         positive("modes.lock_tolerance_deg", self.lock_tolerance_deg)?;
         positive("modes.lock_rate_tolerance_deg_s", self.lock_rate_tolerance_deg_s)?;
@@ -123,16 +126,31 @@ impl ModeManager {
         let il = &self.interlocks;
         let mut c: [Option<String>; 4] = Default::default();
         if x.tilt_rad >= il.tilt_trip_deg * DEG_TO_RAD {
-            c[Interlock::Tilt.index()] =
-                Some(format!("tilt {:.1}° at or beyond the {:.1}° trip level", x.tilt_rad / DEG_TO_RAD, il.tilt_trip_deg));
+            c[Interlock::Tilt.index()] = Some(format!(
+                "tilt {:.1}° at or beyond the {:.1}° trip level",
+                x.tilt_rad / DEG_TO_RAD,
+                il.tilt_trip_deg
+            ));
         }
-        if let Some((k, w)) = x.wheel_speed_rad_s.iter().enumerate().find(|(_, w)| w.abs() >= il.wheel_overspeed_rpm * RPM_TO_RAD_S) {
-            c[Interlock::WheelOverspeed.index()] =
-                Some(format!("wheel {} at {:.0} rpm, over the {:.0} rpm limit", k + 1, w / RPM_TO_RAD_S, il.wheel_overspeed_rpm));
+        if let Some((k, w)) =
+            x.wheel_speed_rad_s.iter().enumerate().find(|(_, w)| w.abs() >= il.wheel_overspeed_rpm * RPM_TO_RAD_S)
+        {
+            c[Interlock::WheelOverspeed.index()] = Some(format!(
+                "wheel {} at {:.0} rpm, over the {:.0} rpm limit",
+                k + 1,
+                w / RPM_TO_RAD_S,
+                il.wheel_overspeed_rpm
+            ));
         }
-        if let Some((k, g)) = x.gamma_rad.iter().enumerate().find(|(_, g)| g.abs() >= il.gimbal_travel_trip_deg * DEG_TO_RAD) {
-            c[Interlock::GimbalTravel.index()] =
-                Some(format!("gimbal {} at {:.1}°, beyond the {:.1}° travel trip", k + 1, g / DEG_TO_RAD, il.gimbal_travel_trip_deg));
+        if let Some((k, g)) =
+            x.gamma_rad.iter().enumerate().find(|(_, g)| g.abs() >= il.gimbal_travel_trip_deg * DEG_TO_RAD)
+        {
+            c[Interlock::GimbalTravel.index()] = Some(format!(
+                "gimbal {} at {:.1}°, beyond the {:.1}° travel trip",
+                k + 1,
+                g / DEG_TO_RAD,
+                il.gimbal_travel_trip_deg
+            ));
         }
         if mode == Mode::Thrusters && x.supply_pressure_pa < il.low_supply_psi * PSI_TO_PA {
             c[Interlock::LowSupplyPressure.index()] = Some(format!(
@@ -178,10 +196,16 @@ impl ModeManager {
                 }
                 let (s, r) = (x.supply_pressure_pa / PSI_TO_PA, x.regulated_pressure_pa / PSI_TO_PA);
                 if s < m.thruster_min_supply_psi {
-                    return Err(format!("thruster mode refused: supply pressure {s:.0} psi below {:.0} psi (recharge the tanks)", m.thruster_min_supply_psi));
+                    return Err(format!(
+                        "thruster mode refused: supply pressure {s:.0} psi below {:.0} psi (recharge the tanks)",
+                        m.thruster_min_supply_psi
+                    ));
                 }
                 if r < m.thruster_min_regulated_psi {
-                    return Err(format!("thruster mode refused: regulated pressure {r:.0} psi below {:.0} psi (check the regulator)", m.thruster_min_regulated_psi));
+                    return Err(format!(
+                        "thruster mode refused: regulated pressure {r:.0} psi below {:.0} psi (check the regulator)",
+                        m.thruster_min_regulated_psi
+                    ));
                 }
             }
             Mode::MoiId => {
