@@ -3,5 +3,6 @@
 
 pub mod attitude;
 pub mod mode;
+pub mod protocol;
 pub mod telemetry;
 pub mod units;
