@@ -4,5 +4,7 @@
 pub mod attitude;
 pub mod mode;
 pub mod protocol;
+#[cfg(test)]
+mod protocol_tests;
 pub mod telemetry;
 pub mod units;
