@@ -7,22 +7,29 @@
 //! - [`reader`]: [`Session`] opens a file through its summary, or [`recovery`] scans a file whose
 //!   writer was killed and keeps every intact chunk.
 //! - [`export`]: [`export_csv`], one CSV per channel.
+//! - [`index`]: [`SessionIndex`], a session opened for access by time: lookups, spans, min/max
+//!   range queries for plots.
+//! - [`replay`]: [`ReplayCursor`], play / pause / speed / seek over one topic of an index.
 //!
 //! The file format and the CSV columns are described in `docs/sessions.md`.
 
 pub mod error;
 pub mod export;
+pub mod index;
 pub mod info;
 pub mod reader;
 pub mod recorder;
 pub mod recovery;
+pub mod replay;
 pub mod thread;
 
 pub use error::SessionError;
 pub use export::export_csv;
+pub use index::{Frame, IndexStats, MessagesBetween, SessionIndex, SessionIndexConfig};
 pub use info::SessionInfo;
 pub use reader::{ChannelInfo, Completeness, RawMessage, Recovery, Session};
 pub use recorder::{ChannelId, Recorder, RecorderConfig, RecorderStats};
+pub use replay::{Advance, ReplayCursor, ReplayError, bench_replay};
 pub use thread::{Payload, Record, RecordSender, RecorderThread};
 
 /// Temporary folders and a sample session for the tests of this module.

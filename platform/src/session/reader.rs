@@ -13,6 +13,7 @@ use super::{SessionError, recovery};
 use mcap::records::{self, Record, op};
 use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 use serde::de::DeserializeOwned;
+use std::borrow::Cow;
 use std::collections::VecDeque;
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
@@ -277,40 +278,20 @@ impl<'s> RawMessages<'s> {
         file.seek(SeekFrom::Start(chunk.offset))
             .and_then(|_| file.read_exact(&mut self.buf))
             .map_err(|e| SessionError::io(path, format!("read the chunk at byte offset {}", chunk.offset), e))?;
-        let (opcode, body_len) = record_prefix(&self.buf);
-        if opcode != op::CHUNK || body_len != chunk.length - RECORD_PREFIX {
-            return Err(damaged(format!(
-                "expected a chunk record of {} bytes, found opcode {opcode:#04x} of {body_len} bytes",
-                chunk.length - RECORD_PREFIX
-            )));
-        }
-        let mcap_err = |source| SessionError::McapAt {
-            path: path.clone(),
-            action: "read chunk".into(),
-            offset: chunk.offset,
-            source,
-        };
-        let Record::Chunk { header, data } =
-            mcap::parse_record(op::CHUNK, &self.buf[RECORD_PREFIX as usize..]).map_err(mcap_err)?
-        else {
-            return Err(damaged("not a chunk".into()));
-        };
         // The chunk's CRC is checked at its end, before anything of it is handed out.
         let mut found = Vec::new();
-        for rec in mcap::read::ChunkReader::new(header, &data).map_err(mcap_err)? {
-            match rec.map_err(mcap_err)? {
-                Record::Message { header, data } if self.channel.is_none_or(|c| c == header.channel_id) => {
-                    found.push(RawMessage {
-                        channel_id: header.channel_id,
-                        sequence: header.sequence,
-                        log_time_ns: header.log_time,
-                        chunk_offset: chunk.offset,
-                        data: data.into_owned(),
-                    });
-                }
-                _ => {}
+        for_each_chunk_message(path, chunk.offset, &self.buf, |header, data| {
+            if self.channel.is_none_or(|c| c == header.channel_id) {
+                found.push(RawMessage {
+                    channel_id: header.channel_id,
+                    sequence: header.sequence,
+                    log_time_ns: header.log_time,
+                    chunk_offset: chunk.offset,
+                    data: data.into_owned(),
+                });
             }
-        }
+            Ok(())
+        })?;
         self.pending.extend(found);
         Ok(())
     }
@@ -343,6 +324,41 @@ impl Iterator for RawMessages<'_> {
             }
         }
     }
+}
+
+/// Hands each message of a chunk record to `f`, in file order. `record` is the whole record as
+/// read from byte offset `offset` of `path` (opcode and length included). The chunk's CRC is
+/// checked when its end is reached, so `f` may have seen messages of a chunk that then fails:
+/// callers keep nothing of a chunk that returns an error. An error of `f` stops the walk.
+pub(super) fn for_each_chunk_message(
+    path: &Path,
+    offset: u64,
+    record: &[u8],
+    mut f: impl FnMut(&records::MessageHeader, Cow<'_, [u8]>) -> Result<(), SessionError>,
+) -> Result<(), SessionError> {
+    let damaged = |detail: String| SessionError::Damaged { path: path.into(), offset, detail };
+    if (record.len() as u64) < RECORD_PREFIX {
+        return Err(damaged(format!("chunk record of {} bytes is shorter than its prefix", record.len())));
+    }
+    let (opcode, body_len) = record_prefix(record);
+    let expected = record.len() as u64 - RECORD_PREFIX;
+    if opcode != op::CHUNK || body_len != expected {
+        return Err(damaged(format!(
+            "expected a chunk record of {expected} bytes, found opcode {opcode:#04x} of {body_len} bytes"
+        )));
+    }
+    let mcap_err = |source| SessionError::McapAt { path: path.into(), action: "read chunk".into(), offset, source };
+    let Record::Chunk { header, data } =
+        mcap::parse_record(op::CHUNK, &record[RECORD_PREFIX as usize..]).map_err(mcap_err)?
+    else {
+        return Err(damaged("not a chunk".into()));
+    };
+    for rec in mcap::read::ChunkReader::new(header, &data).map_err(mcap_err)? {
+        if let Record::Message { header, data } = rec.map_err(mcap_err)? {
+            f(&header, data)?;
+        }
+    }
+    Ok(())
 }
 
 /// Opcode and body length of the record starting at `buf[0]` (`buf` holds at least 9 bytes).
@@ -413,7 +429,7 @@ fn open_indexed(path: &Path, file: &mut File, file_bytes: u64) -> Result<Session
     })
 }
 
-fn read_summary(file: &mut File, file_bytes: u64) -> mcap::McapResult<Option<mcap::Summary>> {
+pub(super) fn read_summary(file: &mut File, file_bytes: u64) -> mcap::McapResult<Option<mcap::Summary>> {
     let mut reader = SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(file_bytes));
     while let Some(event) = reader.next_event() {
         match event? {
