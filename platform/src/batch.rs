@@ -87,11 +87,11 @@ pub fn run(exp: &Experiment, flight: &FlightConfig, opts: BatchOptions) -> Resul
         let t = k as f64 * dt;
         let mut cmds = Vec::new();
         while next_step < exp.steps.len() && exp.steps[next_step].t_s <= t + 0.5 * dt {
-            cmds.push(exp.steps[next_step].command.clone());
+            cmds.push(("experiment".to_string(), exp.steps[next_step].command.clone()));
             next_step += 1;
         }
         let t0 = Instant::now();
-        let r = ex.tick(&cmds, "experiment", timing)?;
+        let r = ex.tick(&cmds, timing)?;
         timing.tick_s = t0.elapsed().as_secs_f64();
         events.extend(ex.last_report().events.iter().cloned());
         if let Some(o) = observer.as_mut() {

@@ -11,7 +11,6 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use shared::mode::{Command, CommandOutcome, Event};
 use shared::telemetry::{LoopTiming, Telemetry, TruthFrame};
-use std::time::{Duration, Instant};
 
 /// A command with its outcome, as recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -94,7 +93,6 @@ pub struct Executive<H: Hardware> {
     pub fsw: FlightSoftware,
     pub sink: Option<SessionSink>,
     report: TickReport,
-    overruns: u64,
     ticks: u64,
 }
 
@@ -106,25 +104,22 @@ pub struct TickResult {
 
 impl<H: Hardware> Executive<H> {
     pub fn new(hw: H, fsw: FlightSoftware, sink: Option<SessionSink>) -> Executive<H> {
-        Executive { hw, fsw, sink, report: TickReport::default(), overruns: 0, ticks: 0 }
+        Executive { hw, fsw, sink, report: TickReport::default(), ticks: 0 }
     }
 
     pub fn ticks(&self) -> u64 {
         self.ticks
     }
 
-    /// One tick with the operator's `commands` (from `source`), `timing` of the previous tick.
-    pub fn tick(
-        &mut self,
-        commands: &[Command],
-        source: &str,
-        timing: LoopTiming,
-    ) -> Result<TickResult, HardwareError> {
+    /// One tick with the operators' `commands` (each with who sent it), `timing` of the previous
+    /// tick. The outcomes in [`Self::last_report`] are in the order of `commands`.
+    pub fn tick(&mut self, commands: &[(String, Command)], timing: LoopTiming) -> Result<TickResult, HardwareError> {
         let raw = self.hw.read()?;
         let truth = self.hw.truth();
         self.report.events.clear();
         self.report.outcomes.clear();
-        let (out, mut tel) = self.fsw.tick(&raw, commands, timing, &mut self.report);
+        let list: Vec<Command> = commands.iter().map(|(_, c)| c.clone()).collect();
+        let (out, mut tel) = self.fsw.tick(&raw, &list, timing, &mut self.report);
         self.hw.write(&out)?;
         tel.truth = truth;
         self.ticks += 1;
@@ -136,7 +131,7 @@ impl<H: Hardware> Executive<H> {
             if let Some(tr) = truth {
                 s.send(s.channels.truth, t, SessionMessage::Truth(tr));
             }
-            for (command, outcome) in &self.report.outcomes {
+            for ((command, outcome), (source, _)) in self.report.outcomes.iter().zip(commands) {
                 let r = CommandRecord {
                     t_s: t,
                     source: source.to_string(),
@@ -155,41 +150,5 @@ impl<H: Hardware> Executive<H> {
     /// Events and outcomes of the last tick.
     pub fn last_report(&self) -> &TickReport {
         &self.report
-    }
-
-    /// Runs in real time until `keep_going` says stop: each tick starts on the 200 Hz schedule;
-    /// a tick that ends after the next start is an overrun (the schedule then skips ahead rather
-    /// than bursting to catch up). `commands` gives the operator's commands for each tick;
-    /// `on_tick` receives each telemetry frame.
-    pub fn run_realtime(
-        &mut self,
-        mut commands: impl FnMut() -> Vec<(String, Command)>,
-        mut on_tick: impl FnMut(&Telemetry),
-        mut keep_going: impl FnMut() -> bool,
-    ) -> Result<(), HardwareError> {
-        let period = Duration::from_secs_f64(self.hw.period_s());
-        let mut next = Instant::now();
-        let mut timing = LoopTiming::default();
-        while keep_going() {
-            let now = Instant::now();
-            if now < next {
-                std::thread::sleep(next - now);
-            }
-            let start = Instant::now();
-            let jitter = start.saturating_duration_since(next).as_secs_f64();
-            let cmds = commands();
-            let source = cmds.first().map(|(s, _)| s.clone()).unwrap_or_default();
-            let list: Vec<Command> = cmds.into_iter().map(|(_, c)| c).collect();
-            let r = self.tick(&list, &source, timing)?;
-            on_tick(&r.telemetry);
-            let took = start.elapsed();
-            next += period;
-            if Instant::now() > next {
-                self.overruns += 1;
-                next = Instant::now();
-            }
-            timing = LoopTiming { tick_s: took.as_secs_f64(), jitter_s: jitter, overruns: self.overruns };
-        }
-        Ok(())
     }
 }

@@ -7,6 +7,7 @@ pub mod executive;
 pub mod experiment;
 pub mod fsw;
 pub mod hardware;
+pub mod link;
 pub mod model;
 pub mod replay;
 pub mod scenario;

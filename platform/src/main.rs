@@ -51,6 +51,40 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run the simulated rig and the flight software at 200 Hz in real time, record the session,
+    /// and serve the WebSocket link (/ws), the ground station (/) and the sessions.
+    Serve {
+        /// Rig configuration (the simulated rig's truth).
+        #[arg(long, default_value = "assets/iacs.toml")]
+        config: PathBuf,
+        /// Flight software configuration (default: the shipped assets/flight.toml).
+        #[arg(long)]
+        flight: Option<PathBuf>,
+        /// Address to serve on; anything but loopback needs an operator token.
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        bind: String,
+        /// Folder of the session files.
+        #[arg(long, default_value = "sessions")]
+        sessions: PathBuf,
+        /// Operator token file (created with a fresh token if missing); else IACS_OPERATOR_TOKEN.
+        #[arg(long)]
+        token_file: Option<PathBuf>,
+        /// The ground station's web files, served at /.
+        #[arg(long)]
+        web: Option<PathBuf>,
+        /// Link configuration (default: the shipped assets/link.toml).
+        #[arg(long)]
+        link: Option<PathBuf>,
+        /// Initial tilt of the simulated platform, roll and pitch [deg].
+        #[arg(long, num_args = 2, allow_negative_numbers = true, value_names = ["ROLL", "PITCH"])]
+        tilt_deg: Option<Vec<f64>>,
+        /// Sensor-noise seed of the simulated rig.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Stop after this many seconds (default: run until Ctrl-C).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
     /// Write a session's channels as plain CSV, one file per channel.
     Export {
         /// Session file (.mcap).
@@ -76,6 +110,10 @@ enum Command {
         /// Simulated seconds per measurement.
         #[arg(long, default_value_t = 60.0)]
         seconds: f64,
+        /// Instead: the replay benchmark (writes a 1-hour session into DIR, times open, seek and
+        /// range queries, deletes it).
+        #[arg(long)]
+        replay_dir: Option<PathBuf>,
     },
 }
 
@@ -144,6 +182,49 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Serve { config, flight, bind, sessions, token_file, web, link, tilt_deg, seed, duration } => {
+            let rig = platform::config::RigConfig::load(&config)?;
+            let flight = match flight {
+                Some(p) => platform::fsw::config::FlightConfig::load(&p)?,
+                None => platform::fsw::config::FlightConfig::default_flight(),
+            };
+            let link = match link {
+                Some(p) => {
+                    let t = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
+                    platform::link::LinkConfig::parse(&t).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+                }
+                None => platform::link::LinkConfig::parse(platform::link::LinkConfig::DEFAULT_TOML)
+                    .map_err(|e| anyhow::anyhow!("assets/link.toml: {e}"))?,
+            };
+            let bind: std::net::SocketAddr =
+                bind.parse().map_err(|e| anyhow::anyhow!("--bind {bind}: not an address like 127.0.0.1:8080 ({e})"))?;
+            if let Some(d) = duration
+                && !(d.is_finite() && d > 0.0)
+            {
+                bail!("--duration must be a positive number of seconds, got {d}");
+            }
+            let tilt = tilt_deg.unwrap_or_default();
+            if tilt.iter().any(|v| !v.is_finite() || v.abs() >= 30.0) {
+                bail!("--tilt-deg: roll and pitch must be finite and inside the ±30° stops, got {tilt:?}");
+            }
+            let initial = platform::hardware::simulated::InitialState {
+                euler_deg: [tilt.first().copied().unwrap_or(0.0), tilt.get(1).copied().unwrap_or(0.0), 0.0],
+                gimbal_deg: [90.0; 4],
+                ..Default::default()
+            };
+            platform::link::serve(platform::link::ServeOptions {
+                rig,
+                flight,
+                link,
+                bind,
+                sessions_dir: sessions,
+                token_file,
+                web_dir: web,
+                initial,
+                seed,
+                duration_s: duration,
+            })
+        }
         Command::Export { session, csv } => {
             let s = platform::session::Session::open(&session)?;
             let files = platform::session::export_csv(&s, &csv)?;
@@ -167,6 +248,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench { config, seconds } => platform::bench::run(&config, seconds),
+        Command::Bench { replay_dir: Some(dir), .. } => {
+            std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+            println!("{}", platform::session::bench_replay(&dir)?);
+            Ok(())
+        }
+        Command::Bench { config, seconds, replay_dir: None } => platform::bench::run(&config, seconds),
     }
 }

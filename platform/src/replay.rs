@@ -42,11 +42,11 @@ pub fn replay_session(path: &Path, flight: &FlightConfig) -> Result<ReplayReport
     for (k, raw) in inputs.iter().enumerate() {
         let mut cmds = Vec::new();
         while c < commands.len() && commands[c].t_s == raw.t_s {
-            cmds.push(commands[c].command.clone());
+            cmds.push((commands[c].source.clone(), commands[c].command.clone()));
             c += 1;
         }
         let timing = telemetry.get(k).map(|t| t.timing).unwrap_or(LoopTiming::default());
-        let r = ex.tick(&cmds, "replay", timing)?;
+        let r = ex.tick(&cmds, timing)?;
         let mut differs = false;
         if outputs.get(k) != Some(&r.outputs) {
             rep.output_mismatches += 1;

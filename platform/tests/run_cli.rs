@@ -97,3 +97,22 @@ fn bad_experiments_are_clear_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml: cannot read"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `serve` refuses to bind beyond loopback without an operator token, and says how to give one.
+#[test]
+fn serve_beyond_loopback_needs_a_token() {
+    let out = bin()
+        .args(["serve", "--bind", "0.0.0.0:0", "--duration", "1"])
+        .env_remove("IACS_OPERATOR_TOKEN")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["--config", "../assets/iacs.toml"])
+        .output()
+        .expect("serve");
+    let err = String::from_utf8_lossy(&out.stderr);
+    println!("{}", err.trim());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("requires an operator token") && err.contains("--token-file"));
+    let out = bin().args(["serve", "--bind", "localhost"]).output().expect("serve");
+    assert_eq!(out.status.code(), Some(2));
+    println!("{}", String::from_utf8_lossy(&out.stderr).trim());
+}

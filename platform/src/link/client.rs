@@ -1,0 +1,333 @@
+//! One WebSocket client: its role, telemetry rate, flood control, replay, and the messages it
+//! sends and receives. A slow client loses telemetry frames (and is told how many); it never
+//! slows the control loop or the other clients.
+
+use super::hub::Hub;
+use super::sessions;
+use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
+use futures_util::{SinkExt, StreamExt};
+use shared::protocol::{self, ClientMessage, PROTOCOL_VERSION, Role, ServerMessage};
+use std::sync::Arc;
+use std::time::Instant;
+use tokio::sync::{broadcast, mpsc};
+
+/// Close code for an over-long frame (RFC 6455: message too big).
+const CLOSE_TOO_BIG: u16 = 1009;
+
+/// Token bucket: `rate` per second, `burst` deep.
+struct Bucket {
+    tokens: f64,
+    last: Instant,
+    rate: f64,
+    burst: f64,
+}
+
+impl Bucket {
+    fn take(&mut self) -> bool {
+        let now = Instant::now();
+        self.tokens = (self.tokens + now.duration_since(self.last).as_secs_f64() * self.rate).min(self.burst);
+        self.last = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+struct Client {
+    hub: Arc<Hub>,
+    id: u64,
+    name: String,
+    role: Role,
+    rate_hz: f64,
+    last_sent_t: f64,
+    dropped: u64,
+    tx: mpsc::Sender<ServerMessage>,
+    replay: Option<super::replay::ClientReplay>,
+}
+
+impl Client {
+    fn hello(&self) -> ServerMessage {
+        ServerMessage::Hello {
+            protocol_version: PROTOCOL_VERSION,
+            session_id: self.hub.session_id.clone(),
+            role: self.role,
+            client: self.name.clone(),
+            platform: self.hub.summary.clone(),
+            authority: self.hub.authority(),
+            latest: self.hub.latest().map(|t| Box::new(*t)),
+        }
+    }
+
+    async fn send(&self, m: ServerMessage) {
+        let _ = self.tx.send(m).await;
+    }
+
+    async fn error(&self, reason: impl Into<String>) {
+        self.send(ServerMessage::Error { reason: reason.into() }).await;
+    }
+
+    /// A live telemetry frame: sent if this client's rate is due, else skipped; a full queue
+    /// drops it and counts.
+    fn telemetry(&mut self, t: &Arc<shared::telemetry::Telemetry>) {
+        if self.replay.is_some() || t.t_s + 1e-9 < self.last_sent_t + 1.0 / self.rate_hz {
+            return;
+        }
+        if self.dropped > 0 {
+            match self.tx.try_send(ServerMessage::Dropped { frames: self.dropped }) {
+                Ok(()) => self.dropped = 0,
+                Err(_) => {
+                    self.dropped += 1;
+                    return;
+                }
+            }
+        }
+        match self.tx.try_send(ServerMessage::Telemetry { replay: false, frame: Box::new(**t) }) {
+            Ok(()) => self.last_sent_t = t.t_s,
+            Err(_) => self.dropped += 1,
+        }
+    }
+
+    async fn handle(&mut self, msg: ClientMessage) {
+        self.hub.contact(self.id);
+        match msg {
+            ClientMessage::Authenticate { token } => {
+                if super::auth::constant_time_eq(&token, &self.hub.token) {
+                    self.role = Role::Operator;
+                    self.send(self.hello()).await;
+                } else {
+                    self.error(
+                        "authenticate: wrong operator token (see the platform's token file or IACS_OPERATOR_TOKEN)",
+                    )
+                    .await;
+                }
+            }
+            ClientMessage::Subscribe { rate_hz } => {
+                self.rate_hz = rate_hz;
+                self.last_sent_t = f64::NEG_INFINITY;
+            }
+            ClientMessage::Command { id, command } => {
+                let refuse = if self.role != Role::Operator {
+                    Some("viewers cannot command: authenticate with the operator token first".to_string())
+                } else if self.replay.is_some() {
+                    Some(
+                        "commanding is off while this connection replays a session: send replay_close first"
+                            .to_string(),
+                    )
+                } else if !self.hub.holds_authority(self.id) {
+                    Some(match self.hub.authority() {
+                        Some(h) => format!(
+                            "command authority is held by {h}: send request_authority (take_over: true to take it)"
+                        ),
+                        None => "you do not hold command authority: send request_authority first".to_string(),
+                    })
+                } else {
+                    self.hub.submit(self.id, &self.name, id, command).err()
+                };
+                if let Some(reason) = refuse {
+                    self.send(ServerMessage::Ack { id, status: protocol::AckStatus::Rejected, reason: Some(reason) })
+                        .await;
+                }
+            }
+            ClientMessage::RequestAuthority { take_over } => {
+                if self.role != Role::Operator {
+                    self.error("request_authority: viewers cannot hold command authority; authenticate first").await;
+                } else if let Err(e) = self.hub.request_authority(self.id, &self.name, take_over) {
+                    self.error(format!("request_authority: {e}")).await;
+                } else {
+                    self.send(ServerMessage::Authority { holder: self.hub.authority() }).await;
+                }
+            }
+            ClientMessage::ReleaseAuthority => {
+                if let Err(e) = self.hub.release_authority(self.id) {
+                    self.error(format!("release_authority: {e}")).await;
+                }
+            }
+            ClientMessage::Heartbeat => {}
+            ClientMessage::History => self.send(ServerMessage::History { entries: self.hub.history() }).await,
+            ClientMessage::ListSessions => {
+                let hub = self.hub.clone();
+                match tokio::task::spawn_blocking(move || sessions::list(&hub.sessions_dir, &hub.live_session)).await {
+                    Ok(Ok(list)) => self.send(ServerMessage::Sessions { sessions: list }).await,
+                    Ok(Err(e)) => self.error(format!("list_sessions: {e}")).await,
+                    Err(e) => self.error(format!("list_sessions: {e}")).await,
+                }
+            }
+            ClientMessage::ReplayOpen { session } => {
+                let Some(path) = sessions::resolve(&self.hub.sessions_dir, &session) else {
+                    self.error(format!("replay_open: no session named `{session}` (send list_sessions)")).await;
+                    return;
+                };
+                let hub = self.hub.clone();
+                match tokio::task::spawn_blocking(move || super::replay::ClientReplay::open(&hub.indexes, &path)).await
+                {
+                    Ok(Ok(r)) => {
+                        let state = r.state(&session);
+                        self.replay = Some(r.named(session));
+                        self.send(state).await;
+                    }
+                    Ok(Err(e)) => self.error(format!("replay_open: {e}")).await,
+                    Err(e) => self.error(format!("replay_open: {e}")).await,
+                }
+            }
+            ClientMessage::ReplayControl { control } => match &mut self.replay {
+                None => self.error("replay_control: no replay open (send replay_open first)").await,
+                Some(r) => match r.control(&control) {
+                    Ok(state) => {
+                        let shown =
+                            matches!(control, protocol::ReplayAction::Seek { .. }).then(|| r.current()).flatten();
+                        self.send(state).await;
+                        if let Some(f) = shown {
+                            self.send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).await;
+                        }
+                    }
+                    Err(e) => self.error(format!("replay_control: {e}")).await,
+                },
+            },
+            ClientMessage::ReplayClose => {
+                if self.replay.take().is_none() {
+                    self.error("replay_close: no replay open").await;
+                } else {
+                    self.last_sent_t = f64::NEG_INFINITY;
+                    self.send(self.hello()).await;
+                }
+            }
+            ClientMessage::RangeQuery { session, field, t0_s, t1_s, buckets } => {
+                let Some(path) = sessions::resolve(&self.hub.sessions_dir, &session) else {
+                    self.error(format!("range_query: no session named `{session}` (send list_sessions)")).await;
+                    return;
+                };
+                let f = field.clone();
+                let hub = self.hub.clone();
+                let r = tokio::task::spawn_blocking(move || {
+                    super::replay::range(&hub.indexes, &path, &f, t0_s, t1_s, buckets)
+                })
+                .await;
+                match r {
+                    Ok(Ok(b)) => self.send(ServerMessage::Range { session, field, buckets: b }).await,
+                    Ok(Err(e)) => self.error(format!("range_query: {e}")).await,
+                    Err(e) => self.error(format!("range_query: {e}")).await,
+                }
+            }
+        }
+    }
+}
+
+/// Serves one connection until it closes.
+pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
+    let (tx, mut rx) = mpsc::channel::<ServerMessage>(hub.cfg.client_queue);
+    let id = hub.register(tx.clone());
+    let (mut sink, mut stream) = socket.split();
+    let (close_tx, mut close_rx) = mpsc::channel::<CloseFrame>(1);
+    let writer = tokio::spawn(async move {
+        loop {
+            tokio::select! {
+                m = rx.recv() => {
+                    let Some(m) = m else { break };
+                    let text = match serde_json::to_string(&m) {
+                        Ok(t) => t,
+                        Err(e) => format!("{{\"type\":\"error\",\"reason\":\"internal: cannot encode a reply: {e}\"}}"),
+                    };
+                    if sink.send(Message::Text(Utf8Bytes::from(text))).await.is_err() {
+                        break;
+                    }
+                }
+                c = close_rx.recv() => {
+                    let _ = sink.send(Message::Close(c)).await;
+                    break;
+                }
+            }
+        }
+    });
+    let mut c = Client {
+        hub: hub.clone(),
+        id,
+        name: format!("client-{id}@{peer}"),
+        role: Role::Viewer,
+        rate_hz: hub.cfg.default_rate_hz,
+        last_sent_t: f64::NEG_INFINITY,
+        dropped: 0,
+        tx,
+        replay: None,
+    };
+    c.send(c.hello()).await;
+    let mut tel = hub.telemetry.subscribe();
+    let mut events = hub.broadcast.subscribe();
+    let mut bucket = Bucket {
+        tokens: hub.cfg.rate_limit_burst,
+        last: Instant::now(),
+        rate: hub.cfg.rate_limit_per_s,
+        burst: hub.cfg.rate_limit_burst,
+    };
+    let mut limited_since: Option<Instant> = None;
+    let mut replay_tick = tokio::time::interval(std::time::Duration::from_millis(20));
+    let mut last_replay = Instant::now();
+    loop {
+        tokio::select! {
+            m = stream.next() => {
+                let Some(Ok(m)) = m else { break };
+                let text = match m {
+                    Message::Text(t) => t,
+                    Message::Binary(_) => {
+                        c.error("binary frames are not accepted: send JSON text frames (docs/protocol.md)").await;
+                        continue;
+                    }
+                    Message::Close(_) => break,
+                    Message::Ping(_) | Message::Pong(_) => continue,
+                };
+                if text.len() > hub.cfg.max_message_bytes {
+                    let reason = format!("message of {} bytes is over the {} byte limit", text.len(), hub.cfg.max_message_bytes);
+                    let _ = close_tx.send(CloseFrame { code: CLOSE_TOO_BIG, reason: Utf8Bytes::from(reason) }).await;
+                    break;
+                }
+                if !bucket.take() {
+                    // Answer a flood, but at most once a second.
+                    if limited_since.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0) {
+                        limited_since = Some(Instant::now());
+                        c.error(format!(
+                            "rate limit: at most {} messages/s (burst {}); messages over it are dropped unanswered for the next second",
+                            hub.cfg.rate_limit_per_s, hub.cfg.rate_limit_burst
+                        )).await;
+                    }
+                    continue;
+                }
+                match protocol::decode_client(&text) {
+                    Ok(msg) => c.handle(msg).await,
+                    Err(e) => c.error(e).await,
+                }
+            }
+            t = tel.recv() => match t {
+                Ok(t) => c.telemetry(&t),
+                Err(broadcast::error::RecvError::Lagged(n)) => c.dropped += n,
+                Err(broadcast::error::RecvError::Closed) => break,
+            },
+            e = events.recv() => match e {
+                Ok(m) => { let _ = c.tx.try_send(m); }
+                Err(broadcast::error::RecvError::Lagged(_)) => {}
+                Err(broadcast::error::RecvError::Closed) => break,
+            },
+            _ = replay_tick.tick(), if c.replay.is_some() => {
+                let dt = last_replay.elapsed().as_secs_f64();
+                last_replay = Instant::now();
+                if let Some(r) = &mut c.replay {
+                    let max = ((c.rate_hz * dt).ceil() as usize).max(1);
+                    let (frames, skipped) = r.advance(dt, max);
+                    if skipped > 0 {
+                        let _ = c.tx.try_send(ServerMessage::Dropped { frames: skipped });
+                    }
+                    for f in frames {
+                        if c.tx.try_send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).is_err() {
+                            c.dropped += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    hub.unregister(id);
+    drop(c);
+    drop(close_tx);
+    let _ = writer.await;
+}

@@ -1,0 +1,295 @@
+//! The link: `platform serve` runs the simulated rig and the flight software at 200 Hz in real
+//! time, records the session, and serves on one port: the WebSocket at `/ws` (protocol in
+//! `docs/protocol.md`), the ground station's files at `/`, the session list at `/api/sessions`
+//! and session files at `/sessions/NAME`.
+
+pub mod auth;
+pub mod client;
+pub mod control_loop;
+pub mod hub;
+pub mod replay;
+pub mod sessions;
+
+use crate::config::RigConfig;
+use crate::executive::{Channels, Executive, SessionSink};
+use crate::fsw::config::FlightConfig;
+use crate::fsw::flight_software::FlightSoftware;
+use crate::hardware::simulated::{InitialState, SimulatedRig};
+use crate::session::{Recorder, RecorderConfig, RecorderThread, SessionInfo};
+use anyhow::{Context, Result, anyhow, bail};
+use axum::Router;
+use axum::extract::ws::WebSocketUpgrade;
+use axum::extract::{ConnectInfo, Path as UrlPath, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use serde::Deserialize;
+use shared::mode::Mode;
+use shared::protocol::PlatformSummary;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `[link]` in `assets/link.toml`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    pub default_rate_hz: f64,
+    pub max_message_bytes: usize,
+    pub rate_limit_per_s: f64,
+    pub rate_limit_burst: f64,
+    pub watchdog_s: f64,
+    pub client_queue: usize,
+    pub completion_timeout_s: f64,
+}
+
+impl LinkConfig {
+    pub const DEFAULT_TOML: &'static str = include_str!("../../../assets/link.toml");
+
+    pub fn parse(text: &str) -> Result<LinkConfig, String> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct File {
+            link: LinkConfig,
+        }
+        let f: File = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        f.link.validate()?;
+        Ok(f.link)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("link.{k} must be positive, got {v}")) }
+        };
+        pos("default_rate_hz", self.default_rate_hz)?;
+        if !(shared::protocol::MIN_RATE_HZ..=shared::protocol::MAX_RATE_HZ).contains(&self.default_rate_hz) {
+            return Err(format!("link.default_rate_hz must be within 1–200 Hz, got {}", self.default_rate_hz));
+        }
+        pos("rate_limit_per_s", self.rate_limit_per_s)?;
+        pos("rate_limit_burst", self.rate_limit_burst)?;
+        pos("watchdog_s", self.watchdog_s)?;
+        pos("completion_timeout_s", self.completion_timeout_s)?;
+        if self.max_message_bytes < 1024 || self.client_queue < 8 {
+            return Err("link.max_message_bytes must be >= 1024 and link.client_queue >= 8".into());
+        }
+        Ok(())
+    }
+}
+
+/// `platform serve`'s options.
+pub struct ServeOptions {
+    pub rig: RigConfig,
+    pub flight: FlightConfig,
+    pub link: LinkConfig,
+    pub bind: SocketAddr,
+    pub sessions_dir: PathBuf,
+    pub token_file: Option<PathBuf>,
+    pub web_dir: Option<PathBuf>,
+    pub initial: InitialState,
+    pub seed: u64,
+    /// Stop after this long (tests); `None` runs until interrupted.
+    pub duration_s: Option<f64>,
+}
+
+#[derive(Clone)]
+struct AppState {
+    hub: Arc<hub::Hub>,
+    web_dir: Option<PathBuf>,
+}
+
+/// Runs the platform until Ctrl-C / SIGTERM (or `duration_s`).
+pub fn serve(opts: ServeOptions) -> Result<()> {
+    if !opts.bind.ip().is_loopback() && opts.token_file.is_none() && std::env::var(auth::TOKEN_ENV).is_err() {
+        bail!(
+            "binding {} (not loopback) requires an operator token: give --token-file FILE or set {}",
+            opts.bind,
+            auth::TOKEN_ENV
+        );
+    }
+    let (token, source) = auth::load(opts.token_file.as_deref())?;
+    match (source, &opts.token_file) {
+        (auth::TokenSource::Generated, Some(p)) => {
+            println!("operator token (new, saved to {}): {token}", p.display())
+        }
+        (auth::TokenSource::Generated, None) => println!("operator token (new, for this run only): {token}"),
+        (auth::TokenSource::File, Some(p)) => println!("operator token: from {}", p.display()),
+        _ => println!("operator token: from {}", auth::TOKEN_ENV),
+    }
+    std::fs::create_dir_all(&opts.sessions_dir)
+        .with_context(|| format!("{}: cannot create the sessions folder", opts.sessions_dir.display()))?;
+
+    let rig = SimulatedRig::new(&opts.rig, &opts.initial, opts.seed).map_err(|e| anyhow!("rig: {e}"))?;
+    let fsw = FlightSoftware::new(&opts.flight).map_err(|e| anyhow!("flight software: {e}"))?;
+    let id = SessionInfo::unique_id("serve");
+    let live = format!("{id}.mcap");
+    let path = opts.sessions_dir.join(&live);
+    let info = SessionInfo::new(id.clone()).with_config("rig", &opts.rig)?.with_config("kind", &"served")?;
+    let rc = RecorderConfig::from_toml(RecorderConfig::DEFAULT_TOML).map_err(|e| anyhow!("recorder config: {e}"))?;
+    let mut rec = Recorder::create_with(&path, info, &rc)?;
+    let channels = Channels::add(&mut rec)?;
+    let recorder = RecorderThread::spawn(rec, rc.queue_capacity_records)?;
+    let sender = recorder.sender().ok_or_else(|| anyhow!("recorder thread has no sender"))?;
+    let ex = Executive::new(rig, fsw, Some(SessionSink { sender, channels, blocking: false }));
+
+    let (tel_tx, _) = tokio::sync::broadcast::channel(256);
+    let (cmd_tx, cmd_rx) = std::sync::mpsc::sync_channel(64);
+    let (rep_tx, mut rep_rx) = tokio::sync::mpsc::unbounded_channel();
+    let summary = PlatformSummary {
+        period_s: opts.flight.executive.period_s,
+        hardware: "simulated".into(),
+        modes: Mode::ALL.to_vec(),
+        tilt_limit_deg: opts.rig.air_bearing.tilt_limit_deg,
+        gimbal_lock_angle_deg: opts.flight.modes.rw_lock_angle_deg,
+        lamp_direction_inertial: opts.rig.sensors.environment.lamp_direction_inertial,
+    };
+    let hub = Arc::new(hub::Hub::new(
+        opts.link.clone(),
+        token,
+        id,
+        summary,
+        opts.sessions_dir.clone(),
+        live.clone(),
+        tel_tx.clone(),
+        cmd_tx,
+    ));
+    let stop = Arc::new(AtomicBool::new(false));
+    let loop_stop = stop.clone();
+    let loop_tel = tel_tx.clone();
+    let control = std::thread::Builder::new()
+        .name("control-200hz".into())
+        .spawn(move || control_loop::run(ex, cmd_rx, loop_tel, rep_tx, loop_stop))
+        .context("cannot start the control loop thread")?;
+
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let state = AppState { hub: hub.clone(), web_dir: opts.web_dir.clone() };
+    let bind = opts.bind;
+    let duration = opts.duration_s;
+    let served: Result<()> = rt.block_on(async move {
+        let h = hub.clone();
+        let mut tel_rx = tel_tx.subscribe();
+        tokio::spawn(async move {
+            loop {
+                tokio::select! {
+                    r = rep_rx.recv() => match r { Some(r) => h.on_report(r), None => break },
+                    t = tel_rx.recv() => match t {
+                        Ok(t) => h.on_telemetry(t),
+                        Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
+                        Err(_) => break,
+                    },
+                }
+            }
+        });
+        let app = Router::new()
+            .route("/ws", get(ws_handler))
+            .route("/api/sessions", get(api_sessions))
+            .route("/sessions/{name}", get(session_file))
+            .route("/", get(static_file_root))
+            .route("/{*path}", get(static_file))
+            .with_state(state);
+        let listener = tokio::net::TcpListener::bind(bind).await.with_context(|| format!("cannot bind {bind}"))?;
+        println!("serving on http://{} (WebSocket at /ws); session {}", listener.local_addr()?, path.display());
+        let shutdown = async move {
+            match duration {
+                Some(d) => tokio::time::sleep(std::time::Duration::from_secs_f64(d)).await,
+                None => {
+                    let ctrl_c = tokio::signal::ctrl_c();
+                    #[cfg(unix)]
+                    {
+                        let mut term = match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                            Ok(s) => s,
+                            Err(_) => return,
+                        };
+                        tokio::select! { _ = ctrl_c => {}, _ = term.recv() => {} }
+                    }
+                    #[cfg(not(unix))]
+                    {
+                        let _ = ctrl_c.await;
+                    }
+                }
+            }
+        };
+        axum::serve(listener, app.into_make_service_with_connect_info::<SocketAddr>())
+            .with_graceful_shutdown(shutdown)
+            .await
+            .context("server failed")?;
+        Ok(())
+    });
+    stop.store(true, Ordering::Relaxed);
+    let ticks =
+        control.join().map_err(|_| anyhow!("the control loop panicked"))?.map_err(|e| anyhow!("control loop: {e}"))?;
+    let stats = recorder.close()?;
+    println!("stopped after {ticks} ticks; session {} ({} messages)", live, stats.messages);
+    rt.shutdown_timeout(std::time::Duration::from_secs(1));
+    served
+}
+
+async fn ws_handler(
+    ws: WebSocketUpgrade,
+    ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    State(s): State<AppState>,
+) -> Response {
+    // The protocol's own size check answers with close code 1009; the library's limit is a backstop.
+    let limit = s.hub.cfg.max_message_bytes * 4;
+    ws.max_message_size(limit)
+        .max_frame_size(limit)
+        .on_upgrade(move |socket| client::serve(socket, s.hub, peer.to_string()))
+}
+
+async fn api_sessions(State(s): State<AppState>) -> Response {
+    let hub = s.hub.clone();
+    match tokio::task::spawn_blocking(move || sessions::list(&hub.sessions_dir, &hub.live_session)).await {
+        Ok(Ok(list)) => axum::Json(list).into_response(),
+        Ok(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+async fn session_file(UrlPath(name): UrlPath<String>, State(s): State<AppState>) -> Response {
+    match sessions::resolve(&s.hub.sessions_dir, &name) {
+        Some(p) => match tokio::fs::read(&p).await {
+            Ok(b) => ([(header::CONTENT_TYPE, "application/octet-stream")], b).into_response(),
+            Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, format!("{name}: {e}")).into_response(),
+        },
+        None => (StatusCode::NOT_FOUND, format!("no session named `{name}` (see /api/sessions)")).into_response(),
+    }
+}
+
+async fn static_file_root(state: State<AppState>) -> Response {
+    static_file(UrlPath("index.html".to_string()), state).await
+}
+
+fn content_type(p: &Path) -> &'static str {
+    match p.extension().and_then(|e| e.to_str()) {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js") => "text/javascript",
+        Some("wasm") => "application/wasm",
+        Some("css") => "text/css",
+        Some("json") => "application/json",
+        Some("png") => "image/png",
+        _ => "application/octet-stream",
+    }
+}
+
+/// The ground station's files from `--web DIR`, no path outside it.
+async fn static_file(UrlPath(path): UrlPath<String>, State(s): State<AppState>) -> Response {
+    let Some(dir) = &s.web_dir else {
+        return (
+            StatusCode::NOT_FOUND,
+            [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
+            "<!doctype html><title>IACS platform</title><p>The ground station is not built into this server \
+             (start it with --web DIR). The WebSocket is at <code>/ws</code>, sessions at \
+             <a href=\"/api/sessions\">/api/sessions</a>.</p>",
+        )
+            .into_response();
+    };
+    let rel = Path::new(&path);
+    if rel.components().any(|c| !matches!(c, std::path::Component::Normal(_))) {
+        return (StatusCode::BAD_REQUEST, "bad path").into_response();
+    }
+    let p = dir.join(rel);
+    match tokio::fs::read(&p).await {
+        Ok(b) => ([(header::CONTENT_TYPE, content_type(&p))], b).into_response(),
+        Err(_) => (StatusCode::NOT_FOUND, format!("/{path}: not found")).into_response(),
+    }
+}

@@ -1,0 +1,436 @@
+//! End to end: a real `platform serve` process, real WebSocket clients over real sockets.
+//! Mode change round trip with the ack lifecycle, roles, authority hand-over, the link-loss
+//! watchdog, every kind of bad input, replay with seek.
+
+use serde_json::{Value, json};
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+struct Platform {
+    child: Child,
+    port: u16,
+    dir: PathBuf,
+    token: String,
+}
+
+impl Drop for Platform {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("iacs-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("sessions")).expect("tmp dir");
+    d
+}
+
+/// Starts `platform serve` on a free port with a link config whose watchdog is `watchdog_s`.
+fn start(name: &str, watchdog_s: f64) -> Platform {
+    let dir = tmp(name);
+    let link =
+        include_str!("../../assets/link.toml").replace("watchdog_s = 5.0", &format!("watchdog_s = {watchdog_s}"));
+    std::fs::write(dir.join("link.toml"), link).expect("link.toml");
+    start_in(dir)
+}
+
+fn start_in(dir: PathBuf) -> Platform {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["serve", "--config", "../assets/iacs.toml", "--bind", "127.0.0.1:0", "--duration", "120"])
+        .arg("--sessions")
+        .arg(dir.join("sessions"))
+        .arg("--token-file")
+        .arg(dir.join("token"))
+        .arg("--link")
+        .arg(dir.join("link.toml"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start platform serve");
+    let out = child.stdout.take().expect("stdout");
+    let mut lines = BufReader::new(out).lines();
+    let mut port = None;
+    for line in lines.by_ref() {
+        let line = line.expect("stdout line");
+        println!("platform: {line}");
+        if let Some(rest) = line.strip_prefix("serving on http://127.0.0.1:") {
+            port = rest.split(' ').next().and_then(|p| p.parse().ok());
+            break;
+        }
+    }
+    std::thread::spawn(move || for _ in lines {});
+    let port = port.expect("platform printed its port");
+    let token = std::fs::read_to_string(dir.join("token")).expect("token file").trim().to_string();
+    Platform { child, port, dir, token }
+}
+
+struct Client {
+    ws: WebSocket<MaybeTlsStream<TcpStream>>,
+}
+
+impl Client {
+    fn connect(p: &Platform) -> Client {
+        let (ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{}/ws", p.port)).expect("connect");
+        if let MaybeTlsStream::Plain(s) = ws.get_ref() {
+            s.set_read_timeout(Some(Duration::from_millis(200))).expect("timeout");
+        }
+        Client { ws }
+    }
+
+    fn send(&mut self, v: Value) {
+        self.ws.send(Message::text(v.to_string())).expect("send");
+    }
+
+    fn send_raw(&mut self, m: Message) {
+        self.ws.send(m).expect("send");
+    }
+
+    /// Next message for which `f` holds, within `secs`.
+    fn until(&mut self, secs: f64, what: &str, mut f: impl FnMut(&Value) -> bool) -> Value {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            match self.ws.read() {
+                Ok(Message::Text(t)) => {
+                    let v: Value = serde_json::from_str(&t).expect("server sends JSON");
+                    if f(&v) {
+                        return v;
+                    }
+                }
+                Ok(Message::Close(c)) => panic!("closed while waiting for {what}: {c:?}"),
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(e))
+                    if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
+                Err(e) => panic!("socket error while waiting for {what}: {e}"),
+            }
+        }
+        panic!("no {what} within {secs} s");
+    }
+
+    fn of_type(&mut self, secs: f64, ty: &str) -> Value {
+        self.until(secs, ty, |v| v["type"] == ty)
+    }
+
+    fn error(&mut self) -> String {
+        let v = self.of_type(5.0, "error");
+        v["reason"].as_str().unwrap_or_default().to_string()
+    }
+
+    fn ack(&mut self, id: u64, status: &str) -> Value {
+        self.until(90.0, &format!("ack {id} {status}"), |v| {
+            v["type"] == "ack" && v["id"] == id && v["status"] == status
+        })
+    }
+
+    fn operator(&mut self, p: &Platform) {
+        self.send(json!({"type": "authenticate", "token": p.token}));
+        let h = self.until(5.0, "operator hello", |v| v["type"] == "hello" && v["role"] == "operator");
+        assert_eq!(h["protocol_version"], 1);
+        self.send(json!({"type": "request_authority"}));
+        self.of_type(5.0, "authority");
+    }
+
+    fn mode(&mut self) -> String {
+        let t = self.of_type(5.0, "telemetry");
+        t["frame"]["mode"].as_str().unwrap_or_default().to_string()
+    }
+
+    /// Proves the connection is still open and answered.
+    fn alive(&mut self) {
+        self.send(json!({"type": "history"}));
+        self.of_type(5.0, "history");
+    }
+}
+
+#[test]
+fn mode_change_round_trip_with_ack_lifecycle() {
+    let p = start("modes", 30.0);
+    let mut c = Client::connect(&p);
+    let hello = c.of_type(5.0, "hello");
+    println!("hello: role {}, session {}", hello["role"], hello["session_id"]);
+    assert_eq!(hello["role"], "viewer");
+    c.operator(&p);
+    c.send(json!({"type": "command", "id": 7, "command": {"command": "set_mode", "mode": "rw"}}));
+    let t0 = Instant::now();
+    c.ack(7, "received");
+    c.ack(7, "accepted");
+    c.ack(7, "completed");
+    println!("set_mode rw: received → accepted → completed in {:.2} s", t0.elapsed().as_secs_f64());
+    assert_eq!(c.mode(), "rw");
+    let tel = c.of_type(5.0, "telemetry");
+    assert!(tel["frame"]["commands"]["gimbal_lock"].as_array().is_some_and(|a| a.iter().all(|l| l == true)));
+    c.send(json!({"type": "history"}));
+    let h = c.of_type(5.0, "history");
+    println!("history: {}", h["entries"]);
+    assert_eq!(h["entries"][0]["status"], "completed");
+    // A refused transition: CMG with the wheels at rest.
+    c.send(json!({"type": "command", "id": 8, "command": {"command": "set_mode", "mode": "cmg"}}));
+    let r = c.ack(8, "rejected");
+    println!("cmg refused: {}", r["reason"]);
+    assert!(r["reason"].as_str().is_some_and(|s| s.contains("wheel momentum")));
+    assert_eq!(c.mode(), "rw");
+}
+
+#[test]
+fn roles_and_authority_hand_over() {
+    let p = start("roles", 30.0);
+    let mut viewer = Client::connect(&p);
+    viewer.of_type(5.0, "hello");
+    viewer.send(json!({"type": "command", "id": 1, "command": {"command": "safe"}}));
+    let r = viewer.ack(1, "rejected");
+    println!("viewer: {}", r["reason"]);
+    assert!(r["reason"].as_str().is_some_and(|s| s.contains("viewers cannot command")));
+    viewer.send(json!({"type": "authenticate", "token": "not-the-token-at-all"}));
+    println!("wrong token: {}", viewer.error());
+    viewer.send(json!({"type": "request_authority"}));
+    println!("viewer authority: {}", viewer.error());
+
+    let mut a = Client::connect(&p);
+    a.operator(&p);
+    let mut b = Client::connect(&p);
+    b.send(json!({"type": "authenticate", "token": p.token}));
+    b.until(5.0, "operator hello", |v| v["type"] == "hello" && v["role"] == "operator");
+    b.send(json!({"type": "request_authority"}));
+    let e = b.error();
+    println!("b asks: {e}");
+    assert!(e.contains("take_over"));
+    b.send(json!({"type": "command", "id": 2, "command": {"command": "set_mode", "mode": "rw"}}));
+    assert!(b.ack(2, "rejected")["reason"].as_str().is_some_and(|s| s.contains("held by")));
+    b.send(json!({"type": "request_authority", "take_over": true}));
+    let holder = b.until(5.0, "authority to b", |v| v["type"] == "authority" && v["holder"].is_string());
+    let name = holder["holder"].as_str().unwrap_or_default().to_string();
+    let seen = a.until(5.0, "authority change seen by a", |v| v["type"] == "authority" && v["holder"] == name.as_str());
+    println!("a sees the hand-over to {}", seen["holder"]);
+    a.send(json!({"type": "command", "id": 3, "command": {"command": "set_mode", "mode": "rw"}}));
+    assert!(a.ack(3, "rejected")["reason"].as_str().is_some_and(|s| s.contains("held by")));
+    b.send(json!({"type": "command", "id": 4, "command": {"command": "set_mode", "mode": "rw"}}));
+    b.ack(4, "accepted");
+    viewer.send(json!({"type": "history"}));
+    let h = viewer.of_type(5.0, "history");
+    let n = h["entries"].as_array().map_or(0, |e| e.len());
+    println!("history seen by the viewer: {n} entries");
+    assert!(n >= 1);
+}
+
+#[test]
+fn watchdog_goes_safe_when_the_operator_goes_quiet() {
+    let p = start("watchdog", 1.0);
+    let mut op = Client::connect(&p);
+    op.operator(&p);
+    op.send(json!({"type": "command", "id": 1, "command": {"command": "set_mode", "mode": "rw"}}));
+    op.ack(1, "accepted");
+    let mut viewer = Client::connect(&p);
+    viewer.of_type(5.0, "hello");
+    drop(op); // the operator's link is lost
+    let e = viewer.until(10.0, "watchdog event", |v| {
+        v["type"] == "event" && v["event"]["message"].as_str().is_some_and(|m| m.contains("watchdog"))
+    });
+    println!("event: {}", e["event"]["message"]);
+    viewer.until(5.0, "safe mode", |v| v["type"] == "telemetry" && v["frame"]["mode"] == "safe");
+}
+
+#[test]
+fn bad_input_is_answered_and_changes_nothing() {
+    let p = start("bad", 30.0);
+    let mut other = Client::connect(&p);
+    other.send(json!({"type": "subscribe", "rate_hz": 5.0}));
+    let mut c = Client::connect(&p);
+    c.operator(&p);
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("invalid JSON", "{\"type\": \"heartbeat\"".into(), "invalid message"),
+        ("unknown type", json!({"type": "warp"}).to_string(), "unknown variant"),
+        ("unknown field", json!({"type": "subscribe", "rate_hz": 5.0, "extra": 1}).to_string(), "unknown field"),
+        ("wrong type", json!({"type": "subscribe", "rate_hz": "fast"}).to_string(), "invalid type"),
+        ("out of range number", "{\"type\": \"subscribe\", \"rate_hz\": 1e999}".into(), "invalid message"),
+        ("rate out of range", json!({"type": "subscribe", "rate_hz": 1000.0}).to_string(), "rate_hz"),
+        (
+            "unknown mode",
+            json!({"type": "command", "id": 5, "command": {"command": "set_mode", "mode": "warp"}}).to_string(),
+            "unknown variant",
+        ),
+        (
+            "bad speed",
+            json!({"type": "replay_control", "control": {"action": "speed", "factor": 1000.0}}).to_string(),
+            "speed",
+        ),
+        ("path in session", json!({"type": "replay_open", "session": "../../etc/passwd"}).to_string(), "file name"),
+    ];
+    for (what, text, expect) in &cases {
+        c.send_raw(Message::text(text.clone()));
+        let e = c.error();
+        println!("{what}: {e}");
+        assert!(e.contains(expect), "{what}: {e}");
+        c.alive();
+    }
+    // Gains that break Eq. 11's condition: the flight software rejects them with the reason.
+    c.send(json!({"type": "command", "id": 9, "command": {"command": "set_gains", "gains": {"gp": [6.3, 6.3, 12.0], "gr": [5.0, 5.0, 8.0], "gamma": 5.0}}}));
+    let r = c.ack(9, "rejected");
+    println!("bad gains: {}", r["reason"]);
+    assert!(r["reason"].as_str().is_some_and(|s| s.contains("2 * gamma")));
+    // Thruster mode without confirmation.
+    c.send(json!({"type": "command", "id": 10, "command": {"command": "set_mode", "mode": "thrusters"}}));
+    assert!(c.ack(10, "rejected")["reason"].as_str().is_some_and(|s| s.contains("confirm")));
+    c.send_raw(Message::binary(vec![1u8, 2, 3]));
+    println!("binary: {}", c.error());
+    assert_eq!(c.mode(), "idle", "nothing changed");
+    // A flood is answered with a rate-limit error.
+    for _ in 0..100 {
+        c.send(json!({"type": "heartbeat"}));
+    }
+    let e = c.error();
+    println!("flood: {e}");
+    assert!(e.contains("rate limit"));
+    std::thread::sleep(Duration::from_secs(3));
+    c.alive();
+    // An over-long frame closes that one connection with 1009; the platform and others carry on.
+    let mut big = Client::connect(&p);
+    big.send_raw(Message::text(format!("{{\"type\":\"heartbeat\",\"pad\":\"{}\"}}", "x".repeat(70_000))));
+    let end = Instant::now() + Duration::from_secs(5);
+    let mut code = None;
+    while Instant::now() < end && code.is_none() {
+        match big.ws.read() {
+            Ok(Message::Close(Some(f))) => code = Some((u16::from(f.code), f.reason.to_string())),
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
+            Err(e) => panic!("expected a close frame, got {e}"),
+        }
+    }
+    println!("over-long frame: close {code:?}");
+    assert_eq!(code.map(|c| c.0), Some(1009));
+    other.of_type(5.0, "telemetry");
+    c.alive();
+}
+
+fn record_session(dir: &Path) -> String {
+    let exp = dir.join("exp.toml");
+    std::fs::write(
+        &exp,
+        "name = \"replayme\"\nduration_s = 6.0\n[initial]\neuler_deg = [5.0, 0.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n[[at]]\nt_s = 0.0\ndo = { command = \"set_mode\", mode = \"rw\" }\n",
+    )
+    .expect("experiment");
+    let st = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .args(["run", "--quiet", "--experiment"])
+        .arg(&exp)
+        .arg("--out")
+        .arg(dir.join("sessions"))
+        .status()
+        .expect("run");
+    assert!(st.success());
+    let f = std::fs::read_dir(dir.join("sessions")).expect("dir").flatten().next().expect("session").file_name();
+    f.to_string_lossy().to_string()
+}
+
+#[test]
+fn replay_lists_opens_seeks_and_plays_marked_frames() {
+    let dir = tmp("replay");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let name = record_session(&dir);
+    let p = start_in(dir);
+    let mut c = Client::connect(&p);
+    c.operator(&p);
+    c.send(json!({"type": "list_sessions"}));
+    let s = c.of_type(5.0, "sessions");
+    println!("sessions: {}", s["sessions"]);
+    let entry =
+        s["sessions"].as_array().and_then(|a| a.iter().find(|e| e["name"] == name.as_str()).cloned()).expect("listed");
+    assert!((entry["duration_s"].as_f64().unwrap_or(0.0) - 6.0).abs() < 0.01);
+    c.send(json!({"type": "replay_open", "session": name}));
+    let r = c.of_type(5.0, "replay");
+    println!("opened: {r}");
+    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 3.0}}));
+    let r = c.of_type(5.0, "replay");
+    assert!((r["t_s"].as_f64().unwrap_or(0.0) - 3.0).abs() < 0.01);
+    c.send(json!({"type": "replay_control", "control": {"action": "speed", "factor": 2.0}}));
+    c.of_type(5.0, "replay");
+    c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
+    let f = c.until(5.0, "replayed frame", |v| v["type"] == "telemetry" && v["replay"] == true);
+    let t = f["frame"]["t_s"].as_f64().unwrap_or(-1.0);
+    println!("first replayed frame at t = {t} s");
+    assert!((2.99..4.0).contains(&t), "frame at {t} s after a seek to 3 s");
+    c.send(json!({"type": "command", "id": 1, "command": {"command": "safe"}}));
+    assert!(c.ack(1, "rejected")["reason"].as_str().is_some_and(|s| s.contains("replay")));
+    c.send(json!({"type": "range_query", "session": name, "field": "health.tilt_rad", "t0_s": 0.0, "t1_s": 6.0, "buckets": 6}));
+    let q = c.of_type(10.0, "range");
+    println!("tilt per second: {}", q["buckets"]);
+    let b = q["buckets"].as_array().expect("buckets");
+    assert_eq!(b.len(), 6);
+    assert!(
+        b[0]["max"].as_f64().unwrap_or(0.0) > b[5]["max"].as_f64().unwrap_or(1.0),
+        "the tilt falls as the platform levels"
+    );
+    c.send(json!({"type": "replay_close"}));
+    c.until(5.0, "live frame", |v| v["type"] == "telemetry" && v["replay"] == false);
+}
+
+/// A served session whose process is killed loses at most about its last second: the reader
+/// recovers the rest.
+#[test]
+fn a_killed_server_leaves_a_recoverable_session() {
+    let mut p = start("killed", 30.0);
+    let mut c = Client::connect(&p);
+    let mut last_t = 0.0;
+    let end = Instant::now() + Duration::from_secs(4);
+    while Instant::now() < end {
+        let t = c.of_type(5.0, "telemetry");
+        last_t = t["frame"]["t_s"].as_f64().unwrap_or(last_t);
+    }
+    p.child.kill().expect("kill");
+    let _ = p.child.wait();
+    let f = std::fs::read_dir(p.dir.join("sessions")).expect("dir").flatten().next().expect("session file").path();
+    let s = platform::session::Session::open(&f).expect("recovered");
+    let n = s.message_count("/telemetry").unwrap_or(0);
+    let recovered_t = n as f64 * 0.005;
+    println!(
+        "killed at rig time ≥ {last_t:.2} s; recovered {n} telemetry frames ({recovered_t:.2} s), complete: {}",
+        s.is_complete()
+    );
+    assert!(!s.is_complete());
+    assert!(recovered_t >= last_t - 2.0, "lost more than the last seconds");
+}
+
+/// A client that stops reading loses frames and is told how many (`dropped` and a `seq` gap);
+/// another client at 200 Hz meanwhile gets every frame, and the loop keeps its rate.
+#[test]
+fn a_slow_client_loses_frames_and_is_told() {
+    let p = start("slow", 30.0);
+    let mut slow = Client::connect(&p);
+    slow.send(json!({"type": "subscribe", "rate_hz": 200.0}));
+    slow.of_type(5.0, "telemetry");
+    let mut fast = Client::connect(&p);
+    fast.send(json!({"type": "subscribe", "rate_hz": 200.0}));
+    let mut last_seq: Option<u64> = None;
+    let (mut gaps, mut frames) = (0u64, 0u64);
+    let mut first_t = None;
+    let mut last_t = 0.0;
+    let end = Instant::now() + Duration::from_secs(15);
+    while Instant::now() < end {
+        let v = fast.of_type(5.0, "telemetry");
+        let seq = v["frame"]["seq"].as_u64().expect("seq");
+        if let Some(l) = last_seq
+            && seq != l + 1
+        {
+            gaps += seq - l - 1;
+        }
+        last_seq = Some(seq);
+        frames += 1;
+        last_t = v["frame"]["t_s"].as_f64().unwrap_or(0.0);
+        first_t.get_or_insert(last_t);
+    }
+    let span = last_t - first_t.unwrap_or(0.0);
+    println!("fast client: {frames} frames over {span:.2} s of rig time, {gaps} missing");
+    assert_eq!(gaps, 0, "the fast client lost frames");
+    // Now the slow one reads what is left: a `dropped` notice and a seq gap.
+    let d = slow.of_type(30.0, "dropped");
+    let n = d["frames"].as_u64().unwrap_or(0);
+    println!("slow client: told {n} frames were dropped");
+    assert!(n > 0);
+}
