@@ -1,0 +1,1 @@
+//! The ground station app (panels, plots, commands). Being written.
