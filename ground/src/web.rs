@@ -1,1 +1,57 @@
-//! Web entry. Being written.
+//! The web build's entry: `start()` is called by `assets/web/index.html` once the wasm module has
+//! loaded. The app connects to the platform that served the page (`ws://HOST/ws`), or to
+//! `?ws=URL`. `?gl` forces wgpu's WebGL2 backend (headless Chromium offers no WebGPU adapter).
+//!
+//! For browser tests the app publishes the rectangles of its main buttons as JSON in
+//! `window.iacsWidgets` (CSS pixels relative to the canvas) every frame.
+
+use wasm_bindgen::prelude::*;
+
+/// The WebSocket URL for a page served at `location`, or the `?ws=` override.
+fn ws_url(location: &web_sys::Location) -> String {
+    let search = location.search().unwrap_or_default();
+    for kv in search.trim_start_matches('?').split('&') {
+        if let Some(v) = kv.strip_prefix("ws=") {
+            return v.to_string();
+        }
+    }
+    let proto = if location.protocol().unwrap_or_default() == "https:" { "wss" } else { "ws" };
+    format!("{proto}://{}/ws", location.host().unwrap_or_else(|_| "127.0.0.1:8080".into()))
+}
+
+fn force_gl(location: &web_sys::Location) -> bool {
+    let search = location.search().unwrap_or_default();
+    search.trim_start_matches('?').split('&').any(|kv| kv == "gl" || kv.starts_with("gl="))
+}
+
+/// Publishes widget rectangles (points → CSS pixels) for browser tests.
+pub fn export_widget_rects(rects: &[(String, egui::Rect)]) {
+    let Some(window) = web_sys::window() else { return };
+    let items: Vec<serde_json::Value> = rects
+        .iter()
+        .map(|(name, r)| serde_json::json!({ "name": name, "x": r.min.x, "y": r.min.y, "w": r.width(), "h": r.height() }))
+        .collect();
+    let text = serde_json::Value::Array(items).to_string();
+    let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsWidgets"), &JsValue::from_str(&text));
+}
+
+#[wasm_bindgen]
+pub async fn start(canvas_id: String) -> Result<(), JsValue> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let canvas = document
+        .get_element_by_id(&canvas_id)
+        .ok_or_else(|| format!("no element with id `{canvas_id}`"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()?;
+    let location = window.location();
+    let url = ws_url(&location);
+    let mut options = eframe::WebOptions::default();
+    if force_gl(&location) {
+        let mut setup = egui_wgpu::WgpuSetupCreateNew::default();
+        setup.instance_descriptor.backends = wgpu::Backends::GL;
+        options.wgpu_options.wgpu_setup = egui_wgpu::WgpuSetup::CreateNew(setup);
+    }
+    eframe::WebRunner::new()
+        .start(canvas, options, Box::new(move |cc| Ok(Box::new(crate::app::GroundApp::new(cc, Some(url))))))
+        .await
+}
