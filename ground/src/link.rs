@@ -10,10 +10,15 @@ const BACKOFF_MAX_S: f64 = 8.0;
 /// Where the link is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Status {
-    Connecting { attempt: u32 },
+    Connecting {
+        attempt: u32,
+    },
     Connected,
     /// Waiting `retry_in_s` before the next attempt.
-    Waiting { reason: String, retry_in_s: f64 },
+    Waiting {
+        reason: String,
+        retry_in_s: f64,
+    },
 }
 
 /// What the link hands the app: a decoded message, or news of the connection.
@@ -33,13 +38,24 @@ pub struct Link {
     attempt: u32,
     /// Seconds (of the app's clock) at which to try again.
     retry_at: Option<f64>,
+    /// A wait [s] whose start the link did not know (a connect that failed at once, outside
+    /// `poll`): the next `poll` starts it. Without this the retry was due at t = wait on the
+    /// app's clock, i.e. at once, and a URL that fails synchronously was retried every frame.
+    retry_wait_s: Option<f64>,
 }
 
 impl Link {
     /// Starts connecting to `url` (`ws://HOST:PORT/ws`). The app polls it every frame and
     /// repaints at least at the telemetry rate.
     pub fn new(url: &str) -> Link {
-        let mut l = Link { url: url.to_string(), conn: None, status: Status::Connecting { attempt: 1 }, attempt: 0, retry_at: None };
+        let mut l = Link {
+            url: url.to_string(),
+            conn: None,
+            status: Status::Connecting { attempt: 1 },
+            attempt: 0,
+            retry_at: None,
+            retry_wait_s: None,
+        };
         l.connect();
         l
     }
@@ -61,14 +77,22 @@ impl Link {
         self.status = Status::Connecting { attempt: self.attempt };
         match ewebsock::connect(self.url.clone(), ewebsock::Options::default()) {
             Ok(c) => self.conn = Some(c),
-            Err(e) => self.lost(format!("cannot connect: {e}"), 0.0),
+            Err(e) => self.lost(format!("cannot connect: {e}"), None),
         }
     }
 
-    fn lost(&mut self, reason: String, now_s: f64) {
+    /// The connection is gone; the next attempt is due `wait` after `now_s`, or after the next
+    /// poll when the time is not known.
+    fn lost(&mut self, reason: String, now_s: Option<f64>) {
         self.conn = None;
         let wait = (BACKOFF_FIRST_S * 2f64.powi(self.attempt.saturating_sub(1).min(8) as i32)).min(BACKOFF_MAX_S);
-        self.retry_at = Some(now_s + wait);
+        match now_s {
+            Some(t) => self.retry_at = Some(t + wait),
+            None => {
+                self.retry_at = None;
+                self.retry_wait_s = Some(wait);
+            }
+        }
         self.status = Status::Waiting { reason, retry_in_s: wait };
     }
 
@@ -76,6 +100,9 @@ impl Link {
     pub fn poll(&mut self, now_s: f64) -> Vec<Incoming> {
         let mut out = Vec::new();
         if self.conn.is_none() {
+            if let Some(w) = self.retry_wait_s.take() {
+                self.retry_at = Some(now_s + w);
+            }
             if let Some(t) = self.retry_at {
                 if now_s >= t {
                     self.retry_at = None;
@@ -95,10 +122,12 @@ impl Link {
                         self.attempt = 0;
                         out.push(Incoming::Opened);
                     }
-                    ewebsock::WsEvent::Message(ewebsock::WsMessage::Text(t)) => match serde_json::from_str::<ServerMessage>(&t) {
-                        Ok(m) => out.push(Incoming::Message(Box::new(m))),
-                        Err(e) => out.push(Incoming::Undecodable(format!("{e}"))),
-                    },
+                    ewebsock::WsEvent::Message(ewebsock::WsMessage::Text(t)) => {
+                        match serde_json::from_str::<ServerMessage>(&t) {
+                            Ok(m) => out.push(Incoming::Message(Box::new(m))),
+                            Err(e) => out.push(Incoming::Undecodable(format!("{e}"))),
+                        }
+                    }
                     ewebsock::WsEvent::Message(_) => {}
                     ewebsock::WsEvent::Error(e) => {
                         lost = Some(e);
@@ -112,7 +141,7 @@ impl Link {
             }
         }
         if let Some(reason) = lost {
-            self.lost(reason, now_s);
+            self.lost(reason, Some(now_s));
         }
         out
     }
@@ -129,5 +158,43 @@ impl Link {
             }
             _ => false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A refused connection waits the first back-off on the app's clock, retries only when it
+    /// is due, and doubles the wait after the second failure.
+    #[test]
+    fn refused_connection_backs_off_on_the_app_clock() {
+        // A port that was free a moment ago: nothing listens on it.
+        let port = std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port());
+        let Ok(port) = port else { panic!("cannot find a free local port") };
+        let mut link = Link::new(&format!("ws://127.0.0.1:{port}/ws"));
+        let wait_for_loss = |link: &mut Link, now_s: f64| {
+            // The refusal arrives from ewebsock's thread; poll (at a fixed app time) until it has.
+            for _ in 0..500 {
+                let _ = link.poll(now_s);
+                if matches!(link.status(), Status::Waiting { .. }) {
+                    return;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            panic!("no refusal within 5 s: {:?}", link.status());
+        };
+        wait_for_loss(&mut link, 100.0);
+        println!("after the first refusal: {:?}", link.status());
+        assert!(matches!(link.status(), Status::Waiting { retry_in_s, .. } if *retry_in_s == BACKOFF_FIRST_S));
+        let _ = link.poll(100.4);
+        assert!(matches!(link.status(), Status::Waiting { .. }), "not due before 100.5 s");
+        let _ = link.poll(100.5);
+        println!("at 100.5 s: {:?}", link.status());
+        assert_eq!(link.status(), &Status::Connecting { attempt: 2 });
+        wait_for_loss(&mut link, 101.0);
+        println!("after the second refusal: {:?}", link.status());
+        assert!(matches!(link.status(), Status::Waiting { retry_in_s, .. } if *retry_in_s == 2.0 * BACKOFF_FIRST_S));
+        assert!(!link.send(&ClientMessage::Heartbeat), "nothing goes out while waiting");
     }
 }

@@ -38,6 +38,8 @@ pub enum Channel {
 }
 
 impl Channel {
+    /// The plot legend's name. Only characters egui's default fonts have (no combining dot
+    /// above for the time derivatives: it would draw as a missing glyph).
     pub fn label(&self) -> String {
         match self {
             Channel::Euler(i) => ["φ [deg]", "θ [deg]", "ψ [deg]"][*i].to_string(),
@@ -45,8 +47,8 @@ impl Channel {
             Channel::WheelSpeed(i) => format!("Ω{} [rpm]", i + 1),
             Channel::Gimbal(i) => format!("γ{} [deg]", i + 1),
             Channel::WheelTorque(i) => format!("u{} [mN m]", i + 1),
-            Channel::GimbalRateCmd(i) => format!("γ̇c{} [deg/s]", i + 1),
-            Channel::WheelAccelCmd(i) => format!("Ω̇c{} [rad/s²]", i + 1),
+            Channel::GimbalRateCmd(i) => format!("dγc{}/dt [deg/s]", i + 1),
+            Channel::WheelAccelCmd(i) => format!("dΩc{}/dt [rad/s²]", i + 1),
             Channel::Moi(i) => ["Ix", "Ixy", "Ixz", "Iy", "Iyz", "Iz", "mg rx", "mg ry", "mg rz"][*i].to_string(),
             Channel::Condition => "condition number".to_string(),
             Channel::Tilt => "tilt [deg]".to_string(),
@@ -83,7 +85,13 @@ impl Channel {
             v.push(Channel::Rate(i));
         }
         for i in 0..4 {
-            v.extend([Channel::WheelSpeed(i), Channel::Gimbal(i), Channel::WheelTorque(i), Channel::GimbalRateCmd(i), Channel::WheelAccelCmd(i)]);
+            v.extend([
+                Channel::WheelSpeed(i),
+                Channel::Gimbal(i),
+                Channel::WheelTorque(i),
+                Channel::GimbalRateCmd(i),
+                Channel::WheelAccelCmd(i),
+            ]);
         }
         for i in 0..9 {
             v.push(Channel::Moi(i));
@@ -185,7 +193,11 @@ impl Store {
                 self.client = Some(client);
                 self.platform = Some(platform);
                 self.authority = authority;
+                // A hello also ends a replay (after `replay_close`): its state and frames go.
                 self.replaying = false;
+                self.replay = None;
+                self.latest_replay = None;
+                self.replay_series.clear();
                 if let Some(t) = latest {
                     self.latest = Some(*t);
                 }

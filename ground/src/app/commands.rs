@@ -1,0 +1,368 @@
+//! The command panels (left side): connection and role, modes, gains, set-point, mass
+//! properties, excitation, wheel bias and attitude source, thruster pulse, interlocks, replay.
+
+use super::checks::{self, TILT_MARGIN_DEG};
+use super::status::{interlock_name, tripped};
+use super::{GroundApp, style};
+use egui::{RichText, TextEdit, Ui};
+use shared::mode::{AttitudeSource, Command, GainSet, Interlock, Mode};
+use shared::protocol::{ClientMessage, MAX_RATE_HZ, MAX_TOKEN_BYTES, MIN_RATE_HZ, N_VALVES, Role};
+
+/// Width of a number field [points].
+const FIELD_W: f32 = 48.0;
+
+/// The mode buttons, in the order of the panel, with their labels.
+pub const MODE_BUTTONS: [(Mode, &str); 7] = [
+    (Mode::Cmg, "CMG"),
+    (Mode::Vscmg, "VSCMG"),
+    (Mode::Rw, "RW"),
+    (Mode::Thrusters, "Thrusters"),
+    (Mode::Safe, "Safe"),
+    (Mode::Idle, "Idle"),
+    (Mode::MoiId, "MOI-ID"),
+];
+
+/// A number field tied to its label (the label is its accessible name).
+fn num_field(ui: &mut Ui, label: &str, text: &mut String) -> egui::Response {
+    let l = ui.label(label);
+    ui.add(TextEdit::singleline(text).desired_width(FIELD_W)).labelled_by(l.id)
+}
+
+fn section(ui: &mut Ui, title: &str, open: bool, body: impl FnOnce(&mut Ui)) {
+    egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(open).show(ui, body);
+}
+
+impl GroundApp {
+    pub(super) fn command_panels(&mut self, ui: &mut Ui) {
+        section(ui, "Connection and role", true, |ui| self.connection_panel(ui));
+        section(ui, "Mode", true, |ui| self.mode_panel(ui));
+        section(ui, "Gains (Eq. 11)", true, |ui| self.gains_panel(ui));
+        section(ui, "Attitude set-point", true, |ui| self.target_panel(ui));
+        section(ui, "Mass properties (Eq. 7-9)", true, |ui| self.moi_panel(ui));
+        section(ui, "Excitation", false, |ui| self.excitation_panel(ui));
+        section(ui, "Wheels, estimator, thrusters", false, |ui| self.misc_panel(ui));
+        section(ui, "Interlocks", false, |ui| self.interlock_panel(ui));
+        section(ui, "Replay", true, |ui| self.replay_panel(ui));
+    }
+
+    fn connection_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            let l = ui.label("URL");
+            ui.add(TextEdit::singleline(&mut self.forms.url).desired_width(170.0).hint_text("ws://HOST:PORT/ws"))
+                .labelled_by(l.id);
+            let b = ui.button("Connect");
+            if self.track("connect", b).clicked() {
+                let u = self.forms.url.trim().to_string();
+                if u.starts_with("ws://") || u.starts_with("wss://") {
+                    self.connect(&u);
+                } else {
+                    self.notice = Some(format!("`{u}` is not a WebSocket URL (ws://HOST:PORT/ws)"));
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("Telemetry rate [Hz]");
+            ui.add(egui::DragValue::new(&mut self.forms.rate_hz).range(MIN_RATE_HZ..=MAX_RATE_HZ).speed(1.0))
+                .labelled_by(l.id);
+            if ui.button("Set rate").clicked() {
+                self.send(ClientMessage::Subscribe { rate_hz: self.forms.rate_hz });
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("Operator token");
+            ui.add(TextEdit::singleline(&mut self.forms.token).password(true).desired_width(120.0)).labelled_by(l.id);
+            let b = ui.button("Authenticate");
+            if self.track("authenticate", b).clicked() {
+                let t = self.forms.token.trim().to_string();
+                if t.is_empty() || t.len() > MAX_TOKEN_BYTES {
+                    self.notice = Some(format!("the token must be 1–{MAX_TOKEN_BYTES} bytes"));
+                } else {
+                    self.token = Some(t.clone());
+                    self.send(ClientMessage::Authenticate { token: t });
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            let b = ui.button("Request authority");
+            if self.track("request_authority", b).clicked() {
+                self.send(ClientMessage::RequestAuthority { take_over: false });
+            }
+            let b = ui.button("Take over").on_hover_text("take command authority from the operator holding it");
+            if self.track("take_over", b).clicked() {
+                self.send(ClientMessage::RequestAuthority { take_over: true });
+            }
+            if ui.button("Release").clicked() {
+                self.send(ClientMessage::ReleaseAuthority);
+            }
+        });
+        let (c, t) = if self.store.replaying {
+            (style::WARN, "replaying: commanding is off (back to live first)")
+        } else if self.holds_authority() {
+            (style::OK, "you hold command authority")
+        } else if self.store.role == Some(Role::Operator) {
+            (style::WARN, "operator without authority: commands will be rejected")
+        } else {
+            (style::WARN, "viewer: authenticate to command")
+        };
+        ui.label(RichText::new(t).color(c));
+    }
+
+    fn mode_panel(&mut self, ui: &mut Ui) {
+        let current = self.store.latest.as_ref().map(|t| t.mode);
+        ui.horizontal_wrapped(|ui| {
+            for (mode, label) in MODE_BUTTONS {
+                let b = ui.add(egui::Button::new(label).selected(current == Some(mode)));
+                let b = self.track(&format!("mode_{}", mode.name()), b);
+                if b.clicked() {
+                    if mode == Mode::Thrusters {
+                        self.ask_confirm(
+                            Command::SetMode { mode, confirm: true },
+                            "Switch to THRUSTERS mode: the cold-gas thrusters fire under closed-loop control.".into(),
+                        );
+                    } else {
+                        self.command(Command::SetMode { mode, confirm: false });
+                    }
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            let b = ui.add(egui::Button::new(RichText::new("SAFE NOW").strong()).fill(style::DANGER_FILL));
+            if self.track("safe_now", b).on_hover_text("go to Safe now").clicked() {
+                self.command(Command::Safe);
+            }
+            let b = ui.add(egui::Button::new(RichText::new("ABORT").strong()).fill(style::DANGER_FILL));
+            if self.track("abort", b).on_hover_text("Safe, and cancel excitation, pulses and identification").clicked()
+            {
+                self.command(Command::Abort);
+            }
+        });
+    }
+
+    fn gains_panel(&mut self, ui: &mut Ui) {
+        egui::Grid::new("gains_grid").num_columns(6).spacing([4.0, 2.0]).show(ui, |ui| {
+            for (k, ax) in ["x", "y", "z"].iter().enumerate() {
+                num_field(ui, &format!("Gp {ax}"), &mut self.forms.gp[k]);
+            }
+            ui.end_row();
+            for (k, ax) in ["x", "y", "z"].iter().enumerate() {
+                num_field(ui, &format!("Gr {ax}"), &mut self.forms.gr[k]);
+            }
+            ui.end_row();
+            num_field(ui, "γ", &mut self.forms.gamma);
+            ui.end_row();
+        });
+        ui.label(RichText::new("needs Gp, Gr > 0 and max Gp ≤ 2γ").color(style::DIM).small());
+        let b = ui.button("Send gains");
+        if self.track("gains_send", b).clicked() {
+            let parsed = (|| {
+                let gp = checks::parse3(["Gp x", "Gp y", "Gp z"], &self.forms.gp)?;
+                let gr = checks::parse3(["Gr x", "Gr y", "Gr z"], &self.forms.gr)?;
+                let gamma = checks::parse_field("γ", &self.forms.gamma)?;
+                let g = GainSet { gp, gr, gamma };
+                checks::check_gains(&g)?;
+                Ok::<_, String>(g)
+            })();
+            match parsed {
+                Ok(gains) => {
+                    self.forms.gains_refusal = None;
+                    self.command(Command::SetGains { gains });
+                }
+                Err(e) => self.forms.gains_refusal = Some(e),
+            }
+        }
+        style::refusal(ui, &self.forms.gains_refusal);
+    }
+
+    fn target_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            for (k, n) in ["φ target [deg]", "θ target [deg]", "ψ target [deg]"].iter().enumerate() {
+                num_field(ui, n, &mut self.forms.target_deg[k]);
+            }
+        });
+        let limit = self.store.platform.as_ref().map(|p| p.tilt_limit_deg);
+        let parsed = checks::parse3(["φ", "θ", "ψ"], &self.forms.target_deg);
+        let hint = match (&parsed, limit) {
+            (Ok(e), Some(l)) => {
+                format!("tilt {:.1}°, allowed below {:.1}°", checks::target_tilt_deg(*e), l - TILT_MARGIN_DEG)
+            }
+            (Ok(e), None) => format!("tilt {:.1}°", checks::target_tilt_deg(*e)),
+            (Err(_), _) => String::new(),
+        };
+        ui.label(RichText::new(hint).color(style::DIM).small());
+        let b = ui.button("Send set-point");
+        if self.track("target_send", b).clicked() {
+            match parsed.and_then(|e| checks::check_target(e, limit).map(|()| e)) {
+                Ok(euler_deg) => {
+                    self.forms.target_refusal = None;
+                    self.command(Command::SetAttitudeTarget { euler_deg });
+                }
+                Err(e) => self.forms.target_refusal = Some(e),
+            }
+        }
+        style::refusal(ui, &self.forms.target_refusal);
+    }
+
+    fn moi_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            let b = ui.button("Start MOI");
+            if self.track("moi_start", b).on_hover_text("start the estimator (in MOI-ID mode)").clicked() {
+                self.command(Command::StartMoi);
+            }
+            let b = ui.button("Stop MOI");
+            if self.track("moi_stop", b).clicked() {
+                self.command(Command::StopMoi);
+            }
+        });
+        let Some(t) = self.store.shown() else {
+            ui.label(RichText::new("no telemetry").color(style::DIM));
+            return;
+        };
+        let m = t.moi;
+        let state = if m.running {
+            RichText::new("running").color(style::OK)
+        } else {
+            RichText::new("stopped").color(style::DIM)
+        };
+        ui.horizontal(|ui| {
+            ui.label(state);
+            ui.label(format!("{} samples", m.samples));
+            let cond = m.condition_number.map_or("cond —".to_string(), |c| format!("cond {c:.3e}"));
+            ui.label(cond).on_hover_text("condition number of the regressor (Fig. 17)");
+        });
+        if m.samples == 0 && !m.running {
+            return;
+        }
+        const NAMES: [&str; 9] = ["Ix", "Ixy", "Ixz", "Iy", "Iyz", "Iz", "mg rx", "mg ry", "mg rz"];
+        egui::Grid::new("moi_grid").num_columns(3).spacing([8.0, 1.0]).show(ui, |ui| {
+            for k in 0..9 {
+                ui.label(NAMES[k]);
+                ui.label(format!("{:+.4}", m.x[k]));
+                ui.label(m.sigma.map_or("σ —".to_string(), |s| format!("σ {:.1e}", s[k])));
+                ui.end_row();
+            }
+        });
+        ui.label(RichText::new("[kg m²], mg r [N m]").color(style::DIM).small());
+    }
+
+    fn excitation_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            for (k, ax) in ["x", "y", "z"].iter().enumerate() {
+                num_field(ui, &format!("amp {ax} [N m]"), &mut self.forms.amplitude_n_m[k]);
+            }
+        });
+        ui.horizontal(|ui| {
+            num_field(ui, "frequency [Hz]", &mut self.forms.frequency_hz);
+            num_field(ui, "duration [s]", &mut self.forms.duration_s);
+        });
+        let b = ui.button("Start excitation");
+        if self.track("excite_send", b).clicked() {
+            let parsed = (|| {
+                let a = checks::parse3(["amp x", "amp y", "amp z"], &self.forms.amplitude_n_m)?;
+                let f = checks::parse_field("frequency", &self.forms.frequency_hz)?;
+                let d = checks::parse_field("duration", &self.forms.duration_s)?;
+                checks::check_excitation(f, d)?;
+                Ok::<_, String>(Command::Excitation { amplitude_n_m: a, frequency_hz: f, duration_s: d })
+            })();
+            match parsed {
+                Ok(c) => {
+                    self.forms.excitation_refusal = None;
+                    self.command(c);
+                }
+                Err(e) => self.forms.excitation_refusal = Some(e),
+            }
+        }
+        style::refusal(ui, &self.forms.excitation_refusal);
+    }
+
+    fn misc_panel(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            num_field(ui, "wheel bias [rpm]", &mut self.forms.wheel_bias_rpm);
+            if ui.button("Set bias").clicked() {
+                match checks::parse_field("wheel bias", &self.forms.wheel_bias_rpm) {
+                    Ok(rpm) => {
+                        self.forms.bias_refusal = None;
+                        self.command(Command::SetWheelBias { rpm });
+                    }
+                    Err(e) => self.forms.bias_refusal = Some(e),
+                }
+            }
+        });
+        style::refusal(ui, &self.forms.bias_refusal);
+        ui.horizontal(|ui| {
+            ui.label("attitude source");
+            if ui.button("DMU").on_hover_text("the paper's DMU + rate-gyro path").clicked() {
+                self.command(Command::SetAttitudeSource { source: AttitudeSource::Dmu });
+            }
+            if ui.button("MEKF").on_hover_text("multiplicative EKF").clicked() {
+                self.command(Command::SetAttitudeSource { source: AttitudeSource::Mekf });
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("valve");
+            egui::ComboBox::from_id_salt("pulse_valve")
+                .width(40.0)
+                .selected_text(format!("{}", self.forms.pulse_valve))
+                .show_ui(ui, |ui| {
+                    for v in 0..N_VALVES {
+                        ui.selectable_value(&mut self.forms.pulse_valve, v, format!("{v}"));
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            num_field(ui, "pulse [s]", &mut self.forms.pulse_duration_s);
+            let b = ui.button("Fire pulse");
+            if self.track("pulse_fire", b).clicked() {
+                match checks::parse_field("pulse", &self.forms.pulse_duration_s) {
+                    Ok(d) if d > 0.0 => {
+                        self.forms.pulse_refusal = None;
+                        let valve = self.forms.pulse_valve;
+                        self.ask_confirm(
+                            Command::ThrusterPulse { valve, duration_s: d, confirm: true },
+                            format!("Fire thruster valve {valve} for {d} s."),
+                        );
+                    }
+                    Ok(d) => self.forms.pulse_refusal = Some(format!("pulse {d} s must be > 0")),
+                    Err(e) => self.forms.pulse_refusal = Some(e),
+                }
+            }
+        });
+        style::refusal(ui, &self.forms.pulse_refusal);
+    }
+
+    fn interlock_panel(&mut self, ui: &mut Ui) {
+        let health = self.store.shown().map(|t| t.health);
+        egui::Grid::new("interlocks_grid").num_columns(3).spacing([8.0, 2.0]).show(ui, |ui| {
+            for i in Interlock::ALL {
+                let over = health.is_some_and(|h| h.overridden[i.index()]);
+                let trip = health.is_some_and(|h| tripped(&h, i));
+                ui.label(interlock_name(i));
+                let (c, s) = match (health.is_some(), trip, over) {
+                    (false, ..) => (style::DIM, "—"),
+                    (_, true, _) => (style::DANGER, "tripped"),
+                    (_, _, true) => (style::OVERRIDE, "overridden"),
+                    _ => (style::OK, "armed"),
+                };
+                ui.label(RichText::new(s).color(c));
+                let name = format!("override_{}", interlock_name(i).replace(' ', "_"));
+                if over {
+                    let b = ui.button(format!("Restore {}", interlock_name(i)));
+                    if self.track(&name, b).clicked() {
+                        self.command(Command::OverrideInterlock { interlock: i, overridden: false, confirm: false });
+                    }
+                } else {
+                    let b = ui.button(format!("Override {}", interlock_name(i)));
+                    if self.track(&name, b).clicked() {
+                        self.ask_confirm(
+                            Command::OverrideInterlock { interlock: i, overridden: true, confirm: true },
+                            format!(
+                                "Override (disable) the {} interlock: it will no longer send the platform to Safe.",
+                                interlock_name(i)
+                            ),
+                        );
+                    }
+                }
+                ui.end_row();
+            }
+        });
+    }
+}

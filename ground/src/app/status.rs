@@ -1,0 +1,131 @@
+//! The top bar, always visible: the link, this client's role and authority, the mode, the rig
+//! time, the interlocks, and the last refusal.
+
+use super::GroundApp;
+use super::checks::TILT_MARGIN_DEG;
+use super::style;
+use crate::link::Status;
+use egui::RichText;
+use shared::mode::Interlock;
+use shared::protocol::Role;
+use shared::telemetry::Health;
+
+/// An interlock's name for people.
+pub fn interlock_name(i: Interlock) -> &'static str {
+    match i {
+        Interlock::Tilt => "tilt",
+        Interlock::WheelOverspeed => "wheel overspeed",
+        Interlock::GimbalTravel => "gimbal travel",
+        Interlock::LowSupplyPressure => "supply pressure",
+    }
+}
+
+/// Whether interlock `i` is tripped in `h`.
+pub fn tripped(h: &Health, i: Interlock) -> bool {
+    match i {
+        Interlock::Tilt => h.tilt_interlock,
+        Interlock::WheelOverspeed => h.wheel_overspeed,
+        Interlock::GimbalTravel => h.gimbal_travel,
+        Interlock::LowSupplyPressure => h.low_supply_pressure,
+    }
+}
+
+impl GroundApp {
+    pub(super) fn status_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            let (dot, text) = match self.link.as_ref().map(|l| (l.status().clone(), l.url().to_string())) {
+                None => (style::DIM, "offline: no link".to_string()),
+                Some((Status::Connected, url)) => (style::OK, format!("connected {url}")),
+                Some((Status::Connecting { attempt }, url)) => {
+                    (style::WARN, format!("connecting to {url} (attempt {attempt})"))
+                }
+                Some((Status::Waiting { reason, retry_in_s }, url)) => {
+                    (style::DANGER, format!("{url}: {reason}; retrying in {retry_in_s:.1} s"))
+                }
+            };
+            let (r, _) = ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
+            ui.painter().circle_filled(r.center(), 4.5, dot);
+            ui.label(RichText::new(text).color(dot)).on_hover_text("the WebSocket link to the platform");
+            ui.separator();
+            let role = match self.store.role {
+                None => RichText::new("role: —").color(style::DIM),
+                Some(Role::Viewer) => RichText::new("viewer").color(style::WARN),
+                Some(Role::Operator) => RichText::new("operator").color(style::OK),
+            };
+            ui.label(role);
+            let mine = self.holds_authority();
+            let auth = match (&self.store.authority, mine) {
+                (_, true) => RichText::new("authority: you").color(style::OK),
+                (Some(h), false) => RichText::new(format!("authority: {h}")).color(style::WARN),
+                (None, _) => RichText::new("authority: free").color(style::DIM),
+            };
+            ui.label(auth);
+            ui.separator();
+            if let Some(t) = self.store.shown() {
+                ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong());
+                ui.label(format!("t {:.2} s", t.t_s));
+            } else {
+                ui.label(RichText::new("no telemetry").color(style::DIM));
+            }
+            if self.store.replaying {
+                ui.label(RichText::new(" REPLAY ").color(egui::Color32::BLACK).background_color(style::WARN));
+            }
+            ui.label(
+                RichText::new(format!("{} frames, {} dropped", self.store.frames, self.store.dropped_frames))
+                    .color(style::DIM),
+            );
+            ui.separator();
+            self.interlock_badges(ui);
+        });
+        let err = self.store.last_error.clone();
+        if self.notice.is_some() || err.is_some() {
+            ui.horizontal_wrapped(|ui| {
+                if let Some(n) = &self.notice {
+                    ui.label(RichText::new(n).color(style::WARN));
+                }
+                if let Some(e) = err {
+                    ui.label(RichText::new(format!("platform: {e}")).color(style::DANGER));
+                }
+                if ui.small_button("dismiss").clicked() {
+                    self.notice = None;
+                    self.store.last_error = None;
+                }
+            });
+        }
+    }
+
+    /// Whether this client holds command authority.
+    pub(super) fn holds_authority(&self) -> bool {
+        matches!((&self.store.authority, &self.store.client), (Some(a), Some(c)) if a == c)
+    }
+
+    fn interlock_badges(&self, ui: &mut egui::Ui) {
+        let Some(t) = self.store.shown() else { return };
+        let h = &t.health;
+        let limit = self.store.platform.as_ref().map(|p| p.tilt_limit_deg);
+        ui.label(RichText::new("interlocks:").color(style::DIM));
+        for i in Interlock::ALL {
+            let over = h.overridden[i.index()];
+            let trip = tripped(h, i);
+            let mut text = interlock_name(i).to_string();
+            if i == Interlock::Tilt {
+                let tilt = h.tilt_rad.to_degrees();
+                text = match limit {
+                    Some(l) => format!("tilt {tilt:.1}°/{l:.0}°"),
+                    None => format!("tilt {tilt:.1}°"),
+                };
+            }
+            let near = i == Interlock::Tilt && limit.is_some_and(|l| h.tilt_rad.to_degrees() >= l - TILT_MARGIN_DEG);
+            let (colour, state) = if trip {
+                (style::DANGER, " TRIPPED")
+            } else if over {
+                (style::OVERRIDE, " OVERRIDDEN")
+            } else if near {
+                (style::WARN, "")
+            } else {
+                (style::OK, "")
+            };
+            ui.label(RichText::new(format!("{text}{state}")).color(colour));
+        }
+    }
+}
