@@ -7,3 +7,11 @@ cargo test --workspace
 ./scripts/build-web.sh
 cargo build -p platform
 (cd tests/browser && npm install --no-audit --no-fund --silent && node e2e.mjs)
+# Headless ground station against a served platform: a PNG and the frame time.
+cargo build -p ground --bin ground
+mkdir -p target/headless
+./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 > target/headless/platform.log 2>&1 &
+sleep 2
+./target/debug/ground --headless --connect ws://127.0.0.1:18181/ws --screenshot target/headless/ground.png --size 1280x720 --wait 3
+test -s target/headless/ground.png
+wait

@@ -171,6 +171,14 @@ impl GroundApp {
 
     /// An app with no link (tests feed it with [`GroundApp::apply`]); everything it tries to
     /// send is recorded in [`GroundApp::sent`].
+    /// Authenticates with `token` on every connection and asks for command authority (the web
+    /// build takes it from `?token=`; the browser test uses it).
+    pub fn with_operator_token(mut self, token: String) -> GroundApp {
+        self.token = Some(token);
+        self.want_authority = true;
+        self
+    }
+
     pub fn offline() -> GroundApp {
         GroundApp {
             store: Store::default(),
@@ -462,6 +470,9 @@ impl eframe::App for GroundApp {
         self.show(ui, rs.as_ref());
         // The web build publishes the main buttons' rectangles for browser tests.
         #[cfg(target_arch = "wasm32")]
-        crate::web::export_widget_rects(&self.rects);
+        {
+            let held = matches!((&self.store.authority, &self.store.client), (Some(a), Some(c)) if a == c);
+            crate::web::export_widget_rects(&self.rects, held);
+        }
     }
 }

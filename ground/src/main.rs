@@ -62,7 +62,11 @@ mod native {
     pub fn run() -> Result<()> {
         let cli = Cli::parse();
         if cli.headless {
-            let url = cli.connect.clone().or(cli.url.clone()).ok_or_else(|| anyhow!("--headless needs --connect ws://HOST:PORT/ws"))?;
+            let url = cli
+                .connect
+                .clone()
+                .or(cli.url.clone())
+                .ok_or_else(|| anyhow!("--headless needs --connect ws://HOST:PORT/ws"))?;
             check_url(&url)?;
             let shot = cli.screenshot.clone().ok_or_else(|| anyhow!("--headless needs --screenshot FILE.png"))?;
             let (w, h) = parse_size(&cli.size)?;
@@ -74,11 +78,17 @@ mod native {
         let url = cli.url.unwrap_or_else(|| "ws://127.0.0.1:8080/ws".into());
         check_url(&url)?;
         let options = eframe::NativeOptions {
-            viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title("IACS ground station"),
+            viewport: egui::ViewportBuilder::default()
+                .with_inner_size([1400.0, 900.0])
+                .with_title("IACS ground station"),
             ..Default::default()
         };
-        eframe::run_native("IACS ground station", options, Box::new(move |cc| Ok(Box::new(GroundApp::new(cc, Some(url))))))
-            .map_err(|e| anyhow!("cannot open the window: {e}"))
+        eframe::run_native(
+            "IACS ground station",
+            options,
+            Box::new(move |cc| Ok(Box::new(GroundApp::new(cc, Some(url))))),
+        )
+        .map_err(|e| anyhow!("cannot open the window: {e}"))
     }
 
     /// Runs the app off-screen for `wait` seconds against the platform, then writes a PNG and

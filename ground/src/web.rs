@@ -24,8 +24,9 @@ fn force_gl(location: &web_sys::Location) -> bool {
     search.trim_start_matches('?').split('&').any(|kv| kv == "gl" || kv.starts_with("gl="))
 }
 
-/// Publishes widget rectangles (points → CSS pixels) for browser tests.
-pub fn export_widget_rects(rects: &[(String, egui::Rect)]) {
+/// Publishes widget rectangles (egui points, which are CSS pixels in the browser) and whether
+/// this client holds command authority, for browser tests.
+pub fn export_widget_rects(rects: &[(String, egui::Rect)], holds_authority: bool) {
     let Some(window) = web_sys::window() else { return };
     let items: Vec<serde_json::Value> = rects
         .iter()
@@ -33,6 +34,13 @@ pub fn export_widget_rects(rects: &[(String, egui::Rect)]) {
         .collect();
     let text = serde_json::Value::Array(items).to_string();
     let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsWidgets"), &JsValue::from_str(&text));
+    let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsAuthority"), &JsValue::from_bool(holds_authority));
+}
+
+/// `?token=` of the page, if any.
+fn token(location: &web_sys::Location) -> Option<String> {
+    let search = location.search().unwrap_or_default();
+    search.trim_start_matches('?').split('&').find_map(|kv| kv.strip_prefix("token=").map(str::to_string))
 }
 
 #[wasm_bindgen]
@@ -45,13 +53,24 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .dyn_into::<web_sys::HtmlCanvasElement>()?;
     let location = window.location();
     let url = ws_url(&location);
+    let token = token(&location);
     let mut options = eframe::WebOptions::default();
     if force_gl(&location) {
-        let mut setup = egui_wgpu::WgpuSetupCreateNew::default();
+        let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
         setup.instance_descriptor.backends = wgpu::Backends::GL;
         options.wgpu_options.wgpu_setup = egui_wgpu::WgpuSetup::CreateNew(setup);
     }
     eframe::WebRunner::new()
-        .start(canvas, options, Box::new(move |cc| Ok(Box::new(crate::app::GroundApp::new(cc, Some(url))))))
+        .start(
+            canvas,
+            options,
+            Box::new(move |cc| {
+                let app = crate::app::GroundApp::new(cc, Some(url));
+                Ok(Box::new(match token {
+                    Some(t) => app.with_operator_token(t),
+                    None => app,
+                }))
+            }),
+        )
         .await
 }

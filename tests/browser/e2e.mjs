@@ -30,7 +30,7 @@ function fail(msg) {
 
 const platform = spawn(bin, ["serve", "--bind", "127.0.0.1:0", "--sessions", join(work, "sessions"),
   "--token-file", join(work, "token"), "--web", join(root, "target/web"), "--duration", "170"],
-  { cwd: join(root, "platform"), stdio: ["ignore", "pipe", "inherit"] });
+  { cwd: root, stdio: ["ignore", "pipe", "inherit"] });
 const port = await new Promise((ok, no) => {
   let buf = "";
   platform.stdout.on("data", (d) => {
@@ -51,15 +51,17 @@ viewer.on("message", (data) => {
   if (m.type === "telemetry") mode = m.frame.mode;
 });
 
-const browser = await chromium.launch({
+const browser = await chromium.launchPersistentContext(mkdtempSync(join(tmpdir(), "iacs-chromium-")), {
   executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-  args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+  headless: true,
+  viewport: { width: 1400, height: 900 },
+  args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--enable-unsafe-swiftshader", `--user-data-dir=${mkdtempSync(join(tmpdir(), "iacs-chromium-"))}`],
+    "--enable-unsafe-swiftshader"],
 });
 let ok = false;
 try {
-  const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  const page = await browser.newPage();
   page.on("console", (m) => console.log("page:", m.text()));
   const t0 = Date.now();
   await page.goto(`http://127.0.0.1:${port}/?gl&token=${token}`);

@@ -123,13 +123,12 @@ impl SceneRenderer {
         let (mut vertices, mut indices) = (Vec::new(), Vec::new());
         let meshes: [MeshRange; MESH_COUNT] = std::array::from_fn(|k| {
             let m = &data[k];
-            let r = MeshRange {
-                first_index: indices.len() as u32,
-                index_count: m.indices.len() as u32,
-                base_vertex: vertices.len() as i32,
-            };
+            // Indices are made absolute here: WebGL2 has no base-vertex draws.
+            let base = vertices.len() as u32;
+            let r =
+                MeshRange { first_index: indices.len() as u32, index_count: m.indices.len() as u32, base_vertex: 0 };
             vertices.extend_from_slice(&m.vertices);
-            indices.extend_from_slice(&m.indices);
+            indices.extend(m.indices.iter().map(|i| i + base));
             r
         });
         let init = |label, contents: &[u8], usage| {

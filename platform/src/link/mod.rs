@@ -26,6 +26,7 @@ use axum::routing::get;
 use serde::Deserialize;
 use shared::mode::Mode;
 use shared::protocol::PlatformSummary;
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -219,7 +220,8 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let ticks =
         control.join().map_err(|_| anyhow!("the control loop panicked"))?.map_err(|e| anyhow!("control loop: {e}"))?;
     let stats = recorder.close()?;
-    println!("stopped after {ticks} ticks; session {} ({} messages)", live, stats.messages);
+    // stdout may be a closed pipe by now (a test harness that went away): not worth a panic.
+    let _ = writeln!(std::io::stdout(), "stopped after {ticks} ticks; session {} ({} messages)", live, stats.messages);
     rt.shutdown_timeout(std::time::Duration::from_secs(1));
     served
 }
