@@ -240,3 +240,47 @@ impl Store {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::mode::Mode;
+    use shared::telemetry::*;
+
+    fn frame(seq: u64, t_s: f64) -> Telemetry {
+        Telemetry {
+            seq,
+            t_s,
+            mode: Mode::Rw,
+            attitude: AttitudeEstimate { q: [1.0, 0.0, 0.0, 0.0], euler_rad: [0.01 * t_s.sin(), 0.0, 0.0], omega_rad_s: [0.0; 3] },
+            attitude_dmu: AttitudeEstimate::default(),
+            attitude_mekf: AttitudeEstimate::default(),
+            target_q: [1.0, 0.0, 0.0, 0.0],
+            wheel_speed_rad_s: [100.0; 4],
+            gamma_rad: [1.57; 4],
+            gamma_dot_rad_s: [0.0; 4],
+            commands: ActuatorCommands::default(),
+            supply_pressure_pa: 1e7,
+            regulated_pressure_pa: 7e5,
+            moi: MoiEstimate::default(),
+            health: Health::default(),
+            timing: LoopTiming::default(),
+            truth: None,
+        }
+    }
+
+    /// An hour of live telemetry at 20 Hz (72 000 frames) keeps every series at MAX_POINTS.
+    #[test]
+    fn memory_stays_bounded_over_an_hour_of_telemetry() {
+        let mut s = Store::default();
+        for k in 0..72_000u64 {
+            s.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(frame(k, k as f64 * 0.05)) });
+        }
+        let series = s.series.len();
+        let bytes = s.points() * std::mem::size_of::<[f64; 2]>();
+        println!("after 1 h at 20 Hz: {series} series, {} points, {:.1} MB of plot data", s.points(), bytes as f64 / 1e6);
+        assert!(s.series.values().all(|v| v.len() <= MAX_POINTS));
+        assert!(s.points() <= series * MAX_POINTS);
+        assert_eq!(s.frames, 72_000);
+    }
+}
