@@ -252,7 +252,11 @@ mod tests {
             seq,
             t_s,
             mode: Mode::Rw,
-            attitude: AttitudeEstimate { q: [1.0, 0.0, 0.0, 0.0], euler_rad: [0.01 * t_s.sin(), 0.0, 0.0], omega_rad_s: [0.0; 3] },
+            attitude: AttitudeEstimate {
+                q: [1.0, 0.0, 0.0, 0.0],
+                euler_rad: [0.01 * t_s.sin(), 0.0, 0.0],
+                omega_rad_s: [0.0; 3],
+            },
             attitude_dmu: AttitudeEstimate::default(),
             attitude_mekf: AttitudeEstimate::default(),
             target_q: [1.0, 0.0, 0.0, 0.0],
@@ -278,7 +282,11 @@ mod tests {
         }
         let series = s.series.len();
         let bytes = s.points() * std::mem::size_of::<[f64; 2]>();
-        println!("after 1 h at 20 Hz: {series} series, {} points, {:.1} MB of plot data", s.points(), bytes as f64 / 1e6);
+        println!(
+            "after 1 h at 20 Hz: {series} series, {} points, {:.1} MB of plot data",
+            s.points(),
+            bytes as f64 / 1e6
+        );
         assert!(s.series.values().all(|v| v.len() <= MAX_POINTS));
         assert!(s.points() <= series * MAX_POINTS);
         assert_eq!(s.frames, 72_000);
