@@ -280,6 +280,16 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                 if text.len() > hub.cfg.max_message_bytes {
                     let reason = format!("message of {} bytes is over the {} byte limit", text.len(), hub.cfg.max_message_bytes);
                     let _ = close_tx.send(CloseFrame { code: CLOSE_TOO_BIG, reason: Utf8Bytes::from(reason) }).await;
+                    // Complete the closing handshake (the client's Close) before dropping the
+                    // socket, so the client reads our Close frame rather than a reset.
+                    let _ = tokio::time::timeout(std::time::Duration::from_secs(2), async {
+                        while let Some(Ok(m)) = stream.next().await {
+                            if matches!(m, Message::Close(_)) {
+                                break;
+                            }
+                        }
+                    })
+                    .await;
                     break;
                 }
                 if !bucket.take() {
