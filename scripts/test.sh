@@ -4,11 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --workspace
+# `cargo test` has built both binaries (target/debug/platform, target/debug/ground).
 ./scripts/build-web.sh
-cargo build -p platform
 (cd tests/browser && npm install --no-audit --no-fund --silent && node e2e.mjs)
 # Headless ground station against a served platform: a PNG and the frame time.
-cargo build -p ground --bin ground
 mkdir -p target/headless
 ./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 > target/headless/platform.log 2>&1 &
 sleep 2
