@@ -51,6 +51,24 @@ struct FlightFile {
     thruster_gains: Gains,
 }
 
+impl FlightFile {
+    /// The configuration, with the files `nominal_rig`, `control` and `estimation` name, loaded.
+    fn with(self, nominal_rig: RigConfig, control: ControlConfig, estimation: EstimationConfig) -> FlightConfig {
+        FlightConfig {
+            nominal_rig,
+            control,
+            estimation,
+            executive: self.executive,
+            calibration: self.calibration,
+            modes: self.modes,
+            interlocks: self.interlocks,
+            moi_id: self.moi_id,
+            wheels: self.wheels,
+            thruster_gains: self.thruster_gains,
+        }
+    }
+}
+
 /// The loaded flight configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightConfig {
@@ -77,19 +95,9 @@ impl FlightConfig {
     /// The shipped configuration (its files are compiled in and checked by a test).
     pub fn default_flight() -> FlightConfig {
         let f: FlightFile = toml::from_str(Self::DEFAULT_TOML).unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
-        let cfg = FlightConfig {
-            nominal_rig: RigConfig::default_rig(),
-            control: ControlConfig::default_control(),
-            estimation: EstimationConfig::parse(EstimationConfig::DEFAULT_TOML)
-                .unwrap_or_else(|e| panic!("assets/fsw_estimation.toml: {e}")),
-            executive: f.executive,
-            calibration: f.calibration,
-            modes: f.modes,
-            interlocks: f.interlocks,
-            moi_id: f.moi_id,
-            wheels: f.wheels,
-            thruster_gains: f.thruster_gains,
-        };
+        let estimation = EstimationConfig::parse(EstimationConfig::DEFAULT_TOML)
+            .unwrap_or_else(|e| panic!("assets/fsw_estimation.toml: {e}"));
+        let cfg = f.with(RigConfig::default_rig(), ControlConfig::default_control(), estimation);
         cfg.validate().unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
         cfg
     }
@@ -109,18 +117,7 @@ impl FlightConfig {
         let control = ControlConfig::parse(&ct).map_err(|e| anyhow!("{}: {e}", cp.display()))?;
         let (ep, et) = read(&f.estimation)?;
         let estimation = EstimationConfig::parse(&et).map_err(|e| anyhow!("{}: {e}", ep.display()))?;
-        let cfg = FlightConfig {
-            nominal_rig,
-            control,
-            estimation,
-            executive: f.executive,
-            calibration: f.calibration,
-            modes: f.modes,
-            interlocks: f.interlocks,
-            moi_id: f.moi_id,
-            wheels: f.wheels,
-            thruster_gains: f.thruster_gains,
-        };
+        let cfg = f.with(nominal_rig, control, estimation);
         cfg.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(cfg)
     }

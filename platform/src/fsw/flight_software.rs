@@ -74,7 +74,8 @@ fn attitude_of(q: &Quaternion<f64>, omega: &Vector3<f64>) -> AttitudeEstimate {
 /// so that its largest component is positive. Wheel accelerations along it make no torque.
 fn null_vector(m: &Matrix3x4<f64>) -> Vector4<f64> {
     let minor = |skip: usize| {
-        let cols: Vec<usize> = (0..4).filter(|&c| c != skip).collect();
+        // The three columns other than `skip` (no allocation: this runs every tick).
+        let cols: [usize; 3] = std::array::from_fn(|c| if c < skip { c } else { c + 1 });
         nalgebra::Matrix3::from_fn(|r, c| m[(r, cols[c])]).determinant()
     };
     let n = Vector4::new(minor(0), -minor(1), minor(2), -minor(3));
@@ -150,7 +151,7 @@ impl FlightSoftware {
             gimbals_locked: self.rw_locked,
         };
         for c in commands {
-            let outcome = match self.apply(c, &x, &m, report) {
+            let outcome = match self.apply(c, &x, report) {
                 Ok(()) => CommandOutcome::Accepted,
                 Err(reason) => {
                     report.events.push(Event {
@@ -208,7 +209,7 @@ impl FlightSoftware {
         }
     }
 
-    fn apply(&mut self, c: &Command, x: &ModeInputs, m: &Measurements, report: &mut TickReport) -> Result<(), String> {
+    fn apply(&mut self, c: &Command, x: &ModeInputs, report: &mut TickReport) -> Result<(), String> {
         let t = x.t_s;
         let finite = |v: &[f64]| v.iter().all(|a| a.is_finite());
         match c {
@@ -324,7 +325,6 @@ impl FlightSoftware {
                 report.events.push(e);
             }
         }
-        let _ = m;
         Ok(())
     }
 
