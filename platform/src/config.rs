@@ -5,6 +5,8 @@
 //! that name the file, the line and the key.
 
 use crate::hardware::simulated::DriveInterfaceConfig;
+use crate::model::actuator_delay::ActuatorDelayConfig;
+use crate::model::aero_drag::AeroDragConfig;
 use crate::model::air_bearing::AirBearingConfig;
 use crate::model::cluster::{Cluster, N_UNITS, Unit};
 use crate::model::effects::Effects;
@@ -62,6 +64,8 @@ pub struct RigConfig {
     pub integrator: IntegratorConfig,
     pub effects: Effects,
     pub platform: PlatformConfig,
+    pub actuator_delay: ActuatorDelayConfig,
+    pub aero_drag: AeroDragConfig,
     pub air_bearing: AirBearingConfig,
     pub vscmg: Vec<VscmgUnitConfig>,
     pub wheel_drive: WheelDriveConfig,
@@ -121,6 +125,8 @@ impl RigConfig {
         if j.cholesky().is_none() {
             return Err("platform.inertia_kg_m2 must be positive definite".into());
         }
+        self.actuator_delay.validate()?;
+        self.aero_drag.validate()?;
         self.air_bearing.validate()?;
         if self.vscmg.len() != N_UNITS {
             return Err(format!("[[vscmg]] has {} units; the rig has {N_UNITS}", self.vscmg.len()));

@@ -3,6 +3,7 @@
 pub mod batch;
 pub mod bench;
 pub mod config;
+pub mod diagnose;
 pub mod executive;
 pub mod experiment;
 pub mod fsw;

@@ -85,13 +85,72 @@ enum Command {
         #[arg(long)]
         duration: Option<f64>,
     },
-    /// Write a session's channels as plain CSV, one file per channel.
+    /// Write a session's channels as plain CSV, one file per channel (--csv DIR), or as one file
+    /// in the diagnosis log format of docs/diagnosis.md (--diagnosis-csv FILE).
     Export {
         /// Session file (.mcap).
         session: PathBuf,
         /// Output folder.
+        #[arg(long, required_unless_present = "diagnosis_csv")]
+        csv: Option<PathBuf>,
+        /// Output file in the diagnosis CSV format.
         #[arg(long)]
-        csv: PathBuf,
+        diagnosis_csv: Option<PathBuf>,
+    },
+    /// Sim-to-real gap diagnosis: where the reference model and the recordings disagree, which
+    /// library effect explains it, fitted on the training recordings and scored on held-out ones.
+    Diagnose {
+        /// Training recordings: sessions (.mcap) or CSV logs (.csv, docs/diagnosis.md).
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        /// Held-out recordings (different command series), same formats.
+        #[arg(long, num_args = 1.., required = true)]
+        holdout: Vec<PathBuf>,
+        /// Reference model: a rig configuration TOML (default: assets/iacs.toml, the nominal rig).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Diagnosis settings (default: assets/diagnosis.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Write an HTML report with plots into this folder.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Write the machine-readable result here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Proves the diagnosis blind: each library effect withheld from the reference model while
+    /// the simulated rig has it, over several seeds; null runs; pairs. Prints one table.
+    GapBench {
+        #[arg(long)]
+        seeds: Option<u64>,
+        #[arg(long)]
+        nulls: Option<u64>,
+        /// Comma-separated library names (default: all).
+        #[arg(long)]
+        effects: Option<String>,
+        #[arg(long)]
+        no_pairs: bool,
+        /// Training recording length [s] (default: assets/gap_bench.toml).
+        #[arg(long)]
+        train_s: Option<f64>,
+        /// Held-out recording length [s].
+        #[arg(long)]
+        holdout_s: Option<f64>,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Diagnosis settings (default: assets/diagnosis.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Instead: time the diagnosis of a 10-minute session.
+        #[arg(long)]
+        speed: bool,
+        /// Write each run's diagnosis (JSON) into this folder.
+        #[arg(long)]
+        dump: Option<PathBuf>,
     },
     /// Re-run the flight software on a session's recorded raw inputs and commands (the replay
     /// driver) and compare its outputs with the recorded ones.
@@ -225,7 +284,38 @@ fn run(cli: Cli) -> Result<()> {
                 duration_s: duration,
             })
         }
-        Command::Export { session, csv } => {
+        Command::Export { session, csv: _, diagnosis_csv: Some(out) } => {
+            platform::diagnose::cli::export_csv(&session, &out)
+        }
+        Command::Export { session, csv: None, diagnosis_csv: None } => {
+            bail!("export {}: give --csv DIR or --diagnosis-csv FILE", session.display())
+        }
+        Command::Diagnose { recordings, holdout, model, config, report, json, quiet } => {
+            platform::diagnose::cli::diagnose(platform::diagnose::cli::DiagnoseArgs {
+                recordings,
+                holdout,
+                model,
+                config,
+                report,
+                json,
+                quiet,
+            })
+        }
+        Command::GapBench { seeds, nulls, effects, no_pairs, train_s, holdout_s, json, config, speed, dump } => {
+            platform::diagnose::cli::gap_bench(platform::diagnose::cli::GapBenchArgs {
+                seeds,
+                nulls,
+                effects,
+                no_pairs,
+                train_s,
+                holdout_s,
+                json,
+                config,
+                speed,
+                dump,
+            })
+        }
+        Command::Export { session, csv: Some(csv), diagnosis_csv: None } => {
             let s = platform::session::Session::open(&session)?;
             let files = platform::session::export_csv(&s, &csv)?;
             for f in files {

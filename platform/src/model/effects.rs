@@ -35,6 +35,11 @@ pub struct Effects {
     pub wheel_speed_limit: bool,
     /// Supply-pressure blow-down of the thruster tanks; off: the regulated pressure never drops.
     pub thruster_blowdown: bool,
+    /// Transport delay from the computer's outputs to the actuators (`[actuator_delay]`, not in the
+    /// paper; default 0 s).
+    pub time_delay: bool,
+    /// Aerodynamic drag torque on the rotating platform (`[aero_drag]`, not in the paper; default 0).
+    pub aero_drag: bool,
     /// Sensor noise (Table 1's 1σ).
     pub sensor_noise: bool,
     /// Sensor bias, scale-factor and misalignment errors.
@@ -58,6 +63,8 @@ impl Effects {
         braking_torque: true,
         wheel_speed_limit: true,
         thruster_blowdown: true,
+        time_delay: true,
+        aero_drag: true,
         sensor_noise: true,
         sensor_errors: true,
         quantisation: true,
@@ -76,6 +83,8 @@ impl Effects {
         braking_torque: false,
         wheel_speed_limit: false,
         thruster_blowdown: false,
+        time_delay: false,
+        aero_drag: false,
         sensor_noise: false,
         sensor_errors: false,
         quantisation: false,

@@ -11,6 +11,8 @@
 //!
 //! Commands are what the DAC and digital lines deliver, held over the control period.
 
+use super::actuator_delay::{Delay, DelayLine};
+use super::aero_drag::drag_torque;
 use super::air_bearing::{gravity_torque, stop_torque};
 use super::cluster::{Cluster, N_UNITS};
 use super::effects::Effects;
@@ -55,6 +57,8 @@ pub struct PlantState {
     pub contacts: Contacts,
     /// Mean ω̇ over the last control period (what the accelerometers feel beside gravity) [rad/s²].
     pub omega_dot: Vector3<f64>,
+    /// Commands still on their way to the actuators (`time_delay`).
+    pub delay: DelayLine,
 }
 
 /// The ODE state RK4 advances: mechanics plus the gimbal servo loops.
@@ -81,6 +85,8 @@ pub struct Plant {
     cluster: Cluster,
     effects: Effects,
     mg_r: Vector3<f64>,
+    delay: Delay,
+    drag: f64,
     wheels: WheelDrive,
     servo: GimbalServo,
     trcs: Trcs,
@@ -97,6 +103,11 @@ impl Plant {
         Ok(Plant {
             cluster: config.cluster(),
             mg_r: if effects.cm_offset { config.mg_r() } else { Vector3::zeros() },
+            delay: Delay::new(
+                if effects.time_delay { config.actuator_delay.delay_s } else { 0.0 },
+                config.integrator.control_period_s,
+            ),
+            drag: if effects.aero_drag { config.aero_drag.coefficient_n_m_s2_per_rad2 } else { 0.0 },
             wheels: WheelDrive::new(&config.wheel_drive, &effects)?,
             servo: GimbalServo::new(&config.gimbal_servo, &effects)?,
             trcs: Trcs::new(&config.thrusters, &effects)?,
@@ -133,11 +144,20 @@ impl Plant {
             trcs: self.trcs.initial_state(),
             contacts: Contacts::default(),
             omega_dot: Vector3::zeros(),
+            delay: DelayLine::default(),
         }
+    }
+
+    /// Gives `st` the commands written before it (oldest first), for a simulation started in the
+    /// middle of a run with a transport delay.
+    pub fn prime_delay(&self, st: &mut PlantState, earlier: &[Commands]) {
+        st.delay.prime(&self.delay, earlier);
     }
 
     /// Advances the plant by one control period with `cmd` held.
     pub fn step(&self, st: &mut PlantState, cmd: &Commands) {
+        let delayed = st.delay.apply(&self.delay, cmd);
+        let cmd = &delayed;
         let mut contacts = Contacts::default();
         let omega_before = st.body.omega;
         for _ in 0..self.substeps {
@@ -177,6 +197,9 @@ impl Plant {
         let f = |x: &Ode| -> Ode {
             let mut drive = Drive { gimbal_locked, torque_ext: thruster_torque, ..Drive::default() };
             drive.torque_ext += gravity_torque(&x.body.q, &self.mg_r);
+            if self.drag > 0.0 {
+                drive.torque_ext += drag_torque(self.drag, &x.body.omega);
+            }
             if self.effects.bearing_stops {
                 let (t, c) = stop_torque(&self.config.air_bearing, &x.body.q, &x.body.omega);
                 drive.torque_ext += t;

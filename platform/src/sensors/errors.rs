@@ -28,6 +28,10 @@ impl TriadErrors {
     pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
         self.m * v + self.bias
     }
+    /// `(I + diag k) R(θ)ᵀ`, the part of [`apply`](Self::apply) that multiplies.
+    pub fn matrix(&self) -> Matrix3<f64> {
+        self.m
+    }
 }
 
 /// A single-axis sensor's errors: `m = (1 + k) x + b`.

@@ -20,7 +20,7 @@ mod analog;
 mod check;
 pub mod daq;
 pub mod dmu;
-mod errors;
+pub(crate) mod errors;
 pub mod gimbal_sensors;
 pub mod magnetometer;
 pub mod noise;

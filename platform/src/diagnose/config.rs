@@ -1,0 +1,225 @@
+//! `assets/diagnosis.toml`: windows, noise floors, fitting, acceptance, regimes, the library's
+//! parameter ranges. Loading is strict; every value is checked.
+
+use super::library::Effect;
+use anyhow::{Context, Result, anyhow, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowConfig {
+    pub length_s: f64,
+    pub skip_start_s: f64,
+    pub fit_max_windows: usize,
+    pub holdout_max_windows: usize,
+    pub initial_fit_half_width_s: f64,
+    pub initial_refine_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseFloorConfig {
+    pub gyro_rad_s: f64,
+    pub attitude_rad: f64,
+    pub wheel_rad_s: f64,
+    pub gimbal_rad: f64,
+    pub gimbal_rate_rad_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitConfig {
+    pub fd_step_fraction: f64,
+    pub max_iterations: usize,
+    pub tolerance: f64,
+    pub lambda0: f64,
+    pub screen_top: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AcceptConfig {
+    pub min_holdout_improvement: f64,
+    pub min_each_holdout_improvement: f64,
+    pub bound_margin: f64,
+    pub max_effects: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegimeConfig {
+    pub wheel_near_zero_rpm: f64,
+    pub inside_dead_zone_nm: f64,
+    pub large_tilt_deg: f64,
+    pub fast_rotation_deg_s: f64,
+    pub gimbal_transient_deg_s: f64,
+}
+
+/// One parameter kind's range, scale and starting value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSpec {
+    pub lower: f64,
+    pub upper: f64,
+    pub scale: f64,
+    pub initial: f64,
+}
+
+/// `[library.<effect>.<kind>]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct LibraryConfig(BTreeMap<String, BTreeMap<String, ParamSpec>>);
+
+impl LibraryConfig {
+    /// The spec of `effect`'s parameter kind `key` (validated to exist).
+    pub fn spec(&self, effect: Effect, key: &str) -> ParamSpec {
+        self.0
+            .get(effect.name())
+            .and_then(|m| m.get(key))
+            .copied()
+            .unwrap_or(ParamSpec { lower: f64::NAN, upper: f64::NAN, scale: f64::NAN, initial: f64::NAN })
+    }
+
+    fn validate(&self) -> Result<()> {
+        for (name, kinds) in &self.0 {
+            let e = Effect::from_name(name).ok_or_else(|| {
+                let names: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
+                anyhow!("library.{name}: no such effect (the library has {})", names.join(", "))
+            })?;
+            for key in kinds.keys() {
+                if !e.kinds().iter().any(|k| k.key == key) {
+                    let keys: Vec<&str> = e.kinds().iter().map(|k| k.key).collect();
+                    bail!("library.{name}.{key}: {name} has no parameter `{key}` (it has {})", keys.join(", "));
+                }
+            }
+        }
+        for e in Effect::ALL {
+            for k in e.kinds() {
+                let s = self
+                    .0
+                    .get(e.name())
+                    .and_then(|m| m.get(k.key))
+                    .ok_or_else(|| anyhow!("library.{}.{}: missing", e.name(), k.key))?;
+                let ok = [s.lower, s.upper, s.scale, s.initial].iter().all(|v| v.is_finite())
+                    && s.lower < s.upper
+                    && s.scale > 0.0
+                    && (s.lower..=s.upper).contains(&s.initial);
+                if !ok {
+                    bail!(
+                        "library.{}.{}: needs finite lower < upper, scale > 0 and lower <= initial <= upper (got {s:?})",
+                        e.name(),
+                        k.key
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisConfig {
+    pub windows: WindowConfig,
+    pub noise_floor: NoiseFloorConfig,
+    pub fit: FitConfig,
+    pub accept: AcceptConfig,
+    pub regimes: RegimeConfig,
+    pub library: LibraryConfig,
+}
+
+impl DiagnosisConfig {
+    pub const DEFAULT_TOML: &'static str = include_str!("../../../assets/diagnosis.toml");
+
+    pub fn default_config() -> DiagnosisConfig {
+        Self::parse(Self::DEFAULT_TOML).unwrap_or_else(|e| panic!("assets/diagnosis.toml is invalid: {e}"))
+    }
+
+    pub fn load(path: &Path) -> Result<DiagnosisConfig> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        Self::parse(&text).map_err(|e| anyhow!("{}: {e}", path.display()))
+    }
+
+    pub fn parse(text: &str) -> Result<DiagnosisConfig> {
+        let c: DiagnosisConfig = toml::from_str(text).map_err(|e| anyhow!("{}", e.to_string().trim_end()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let w = &self.windows;
+        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(anyhow!("{k} must be positive, got {v}")) };
+        pos("windows.length_s", w.length_s)?;
+        pos("windows.initial_fit_half_width_s", w.initial_fit_half_width_s)?;
+        if !(w.initial_refine_s.is_finite() && (0.0..w.length_s).contains(&w.initial_refine_s)) {
+            bail!("windows.initial_refine_s must be in [0, windows.length_s), got {}", w.initial_refine_s);
+        }
+        if !(w.skip_start_s.is_finite() && w.skip_start_s >= 0.0) {
+            bail!("windows.skip_start_s must be >= 0, got {}", w.skip_start_s);
+        }
+        if w.fit_max_windows == 0 || w.holdout_max_windows == 0 {
+            bail!("windows.fit_max_windows and windows.holdout_max_windows must be at least 1");
+        }
+        let n = &self.noise_floor;
+        for (k, v) in [
+            ("noise_floor.gyro_rad_s", n.gyro_rad_s),
+            ("noise_floor.attitude_rad", n.attitude_rad),
+            ("noise_floor.wheel_rad_s", n.wheel_rad_s),
+            ("noise_floor.gimbal_rad", n.gimbal_rad),
+            ("noise_floor.gimbal_rate_rad_s", n.gimbal_rate_rad_s),
+        ] {
+            pos(k, v)?;
+        }
+        let f = &self.fit;
+        pos("fit.fd_step_fraction", f.fd_step_fraction)?;
+        pos("fit.tolerance", f.tolerance)?;
+        pos("fit.lambda0", f.lambda0)?;
+        if f.max_iterations == 0 || f.screen_top == 0 {
+            bail!("fit.max_iterations and fit.screen_top must be at least 1");
+        }
+        let a = &self.accept;
+        for (k, v) in [
+            ("accept.min_holdout_improvement", a.min_holdout_improvement),
+            ("accept.min_each_holdout_improvement", a.min_each_holdout_improvement),
+            ("accept.bound_margin", a.bound_margin),
+        ] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                bail!("{k} must be in [0, 1), got {v}");
+            }
+        }
+        let r = &self.regimes;
+        for (k, v) in [
+            ("regimes.wheel_near_zero_rpm", r.wheel_near_zero_rpm),
+            ("regimes.inside_dead_zone_nm", r.inside_dead_zone_nm),
+            ("regimes.large_tilt_deg", r.large_tilt_deg),
+            ("regimes.fast_rotation_deg_s", r.fast_rotation_deg_s),
+            ("regimes.gimbal_transient_deg_s", r.gimbal_transient_deg_s),
+        ] {
+            pos(k, v)?;
+        }
+        self.library.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_file_loads_and_bad_ones_say_where() {
+        let c = DiagnosisConfig::default_config();
+        assert_eq!(c.windows.length_s, 2.0);
+        let bad = DiagnosisConfig::DEFAULT_TOML.replace("[library.aero_drag.", "[library.air_drag.");
+        let e = DiagnosisConfig::parse(&bad).unwrap_err().to_string();
+        println!("{e}");
+        assert!(e.contains("library.air_drag: no such effect"), "{e}");
+        let bad = DiagnosisConfig::DEFAULT_TOML.replace("length_s = 2.0", "length_s = -2.0");
+        assert!(DiagnosisConfig::parse(&bad).unwrap_err().to_string().contains("windows.length_s"));
+        let bad = DiagnosisConfig::DEFAULT_TOML.replace("[library.time_delay.delay_s]", "[library.time_delay.lag_s]");
+        let e = DiagnosisConfig::parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("time_delay has no parameter `lag_s`"), "{e}");
+    }
+}

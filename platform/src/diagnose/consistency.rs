@@ -1,0 +1,157 @@
+//! Sensor-consistency checks that need no dynamics: effects that live in the sensors show as
+//! disagreement between sensors that see the same thing.
+//!
+//! - gyro vs differentiated attitude: over 1-s spans the rotation the DMU's attitude went through
+//!   against the integrated gyro, per body axis: `Δθ_att = (1 − k)·∫g − b·T` fitted by least
+//!   squares gives a bias `b` and a scale error `k` with standard errors;
+//! - magnetometer norm: `|B|` should be the lab field's at every attitude; its mean error and its
+//!   spread reveal scale errors, hard/soft iron and misalignment;
+//! - sun sensor vs attitude: the angles the lamp should be seen at from the attitude estimate
+//!   against the measured ones (bias per axis).
+
+use super::log::{ATT, GYRO, Log};
+use crate::config::RigConfig;
+use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
+use serde::Serialize;
+use shared::attitude::{Euler321, dcm_bi, quat_from_euler};
+
+/// One check's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConsistencyCheck {
+    pub check: String,
+    /// Name → value (SI).
+    pub values: std::collections::BTreeMap<String, f64>,
+    /// Whether it points to a sensor effect (a figure beyond 3σ of its uncertainty and a floor).
+    pub flagged: bool,
+    pub note: String,
+}
+
+fn q_of(log: &Log, k: usize) -> UnitQuaternion<f64> {
+    let y = &log.y[k];
+    UnitQuaternion::from_quaternion(quat_from_euler(&Euler321 { phi: y[ATT], theta: y[ATT + 1], psi: y[ATT + 2] }))
+}
+
+/// Gyro against the DMU attitude, per axis.
+pub fn gyro_vs_attitude(logs: &[Log]) -> ConsistencyCheck {
+    // Normal equations per axis for unknowns (a, b) in Δθ = a ∫g + b T, with a = 1 − k, b = −bias.
+    let mut ata = [Matrix2::<f64>::zeros(); 3];
+    let mut aty = [Vector2::<f64>::zeros(); 3];
+    let mut yy = [0.0; 3];
+    let mut n = 0usize;
+    for log in logs {
+        let span = (1.0 / log.dt_s).round() as usize;
+        let mut k = 0;
+        while k + span < log.len() {
+            let dq = q_of(log, k).inverse() * q_of(log, k + span);
+            let d = dq.scaled_axis();
+            let mut ig = Vector3::zeros();
+            for i in k..k + span {
+                ig += Vector3::new(log.y[i][GYRO], log.y[i][GYRO + 1], log.y[i][GYRO + 2]) * log.dt_s;
+            }
+            let t = span as f64 * log.dt_s;
+            for a in 0..3 {
+                let row = Vector2::new(ig[a], t);
+                ata[a] += row * row.transpose();
+                aty[a] += row * d[a];
+                yy[a] += d[a] * d[a];
+            }
+            n += 1;
+            k += span;
+        }
+    }
+    let mut values = std::collections::BTreeMap::new();
+    let mut flagged = false;
+    let mut notes = Vec::new();
+    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+        let Some(inv) = ata[a].try_inverse() else { continue };
+        let x = inv * aty[a];
+        let rss = (yy[a] - 2.0 * x.dot(&aty[a]) + (x.transpose() * ata[a] * x)[0]).max(0.0);
+        let s2 = rss / (n as f64 - 2.0).max(1.0);
+        let (scale, bias) = (1.0 - x[0], -x[1]);
+        let (se_scale, se_bias) = ((inv[(0, 0)] * s2).sqrt(), (inv[(1, 1)] * s2).sqrt());
+        values.insert(format!("bias_rad_s_{axis}"), bias);
+        values.insert(format!("bias_1sigma_rad_s_{axis}"), se_bias);
+        values.insert(format!("scale_error_{axis}"), scale);
+        values.insert(format!("scale_error_1sigma_{axis}"), se_scale);
+        if bias.abs() > 3.0 * se_bias && bias.abs() > 2e-4 {
+            flagged = true;
+            notes.push(format!("gyro {axis} bias {:.4} deg/s", bias.to_degrees()));
+        }
+        if scale.abs() > 3.0 * se_scale && scale.abs() > 0.01 {
+            flagged = true;
+            notes.push(format!("gyro {axis} scale error {:.2} %", 100.0 * scale));
+        }
+    }
+    values.insert("spans".into(), n as f64);
+    ConsistencyCheck {
+        check: "gyro_vs_attitude".into(),
+        values,
+        flagged,
+        note: if notes.is_empty() { "gyro agrees with the DMU attitude".into() } else { notes.join("; ") },
+    }
+}
+
+/// `|B|` against the lab field of `rig`.
+pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck> {
+    let b0 = Vector3::from(rig.sensors.environment.magnetic_field_inertial_t).norm();
+    let norms: Vec<f64> = logs.iter().filter_map(|l| l.mag_t.as_ref()).flatten().map(|m| Vector3::from(*m).norm()).collect();
+    if norms.is_empty() {
+        return None;
+    }
+    let mean = norms.iter().sum::<f64>() / norms.len() as f64;
+    let sd = (norms.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / norms.len() as f64).sqrt();
+    let rel = mean / b0 - 1.0;
+    let mut values = std::collections::BTreeMap::new();
+    values.insert("lab_field_t".into(), b0);
+    values.insert("mean_norm_t".into(), mean);
+    values.insert("norm_spread_t".into(), sd);
+    values.insert("relative_error".into(), rel);
+    let flagged = rel.abs() > 0.03;
+    Some(ConsistencyCheck {
+        check: "magnetometer_norm".into(),
+        values,
+        flagged,
+        note: format!("|B| is {:.1} % from the lab field, spread {:.2} uT", 100.0 * rel, sd * 1e6),
+    })
+}
+
+/// Measured sun angles against those the attitude estimate implies.
+pub fn sun_vs_attitude(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck> {
+    let s = &rig.sensors.sun_sensor;
+    let lamp = Vector3::from(rig.sensors.environment.lamp_direction_inertial).normalize();
+    let bore = Vector3::from(s.boresight_body).normalize();
+    let a1 = Vector3::from(s.axis1_body);
+    let a1 = (a1 - bore * bore.dot(&a1)).normalize();
+    let a2 = bore.cross(&a1);
+    let (mut d1, mut d2, mut n) = (0.0, 0.0, 0usize);
+    for log in logs {
+        let (Some(sun), Some(est)) = (&log.sun_rad, &log.est_q) else { continue };
+        for (k, m) in sun.iter().enumerate() {
+            let Some(m) = m else { continue };
+            let q = est[k];
+            let v = dcm_bi(&Quaternion::new(q[0], q[1], q[2], q[3]).normalize()) * lamp;
+            let along = v.dot(&bore);
+            if along <= 0.0 {
+                continue;
+            }
+            d1 += m[0] - v.dot(&a1).atan2(along);
+            d2 += m[1] - v.dot(&a2).atan2(along);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let (b1, b2) = (d1 / n as f64, d2 / n as f64);
+    let mut values = std::collections::BTreeMap::new();
+    values.insert("bias_rad_1".into(), b1);
+    values.insert("bias_rad_2".into(), b2);
+    values.insert("samples".into(), n as f64);
+    let flagged = b1.abs().max(b2.abs()) > 0.2f64.to_radians();
+    Some(ConsistencyCheck {
+        check: "sun_vs_attitude".into(),
+        values,
+        flagged,
+        note: format!("sun angles differ from the attitude's by {:.3} / {:.3} deg", b1.to_degrees(), b2.to_degrees()),
+    })
+}

@@ -1,0 +1,405 @@
+//! Re-simulation of a model on recorded commands, window by window, and its output error.
+//!
+//! A window of `n` ticks starts at tick `k0` from an *estimated* state: each reading's local
+//! straight-line fit at `k0` (a smoother over ±`initial_fit_half_width_s`), the rig estimator's
+//! attitude where it was recorded, and the body rate the model's own gyro model implies
+//! (`ω = M⁻¹(g − b)`, so a model with a gyro bias starts from the unbiased rate). The plant then
+//! runs open loop on the recorded commands; at every tick the predicted readings are compared
+//! with the recorded ones, each residual divided by its channel's white-noise σ.
+
+use super::config::{NoiseFloorConfig, WindowConfig};
+use super::library::ModelSpec;
+use super::log::{ATT, CHANNELS, GAMMA, GAMMA_DOT, GYRO, Log, N_CH, WHEEL};
+use crate::model::actuator_delay::MAX_DELAY_S;
+use crate::model::cluster::N_UNITS;
+use crate::model::gimbal_servo::GimbalServoState;
+use crate::model::plant::{Plant, PlantState};
+use crate::sensors::errors::TriadErrors;
+use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, Vector3};
+use rayon::prelude::*;
+use shared::attitude::{Euler321, euler_from_quat, quat_from_euler};
+use std::f64::consts::PI;
+
+/// A model ready to simulate.
+pub struct Prepared {
+    pub plant: Plant,
+    gyro: TriadErrors,
+    gyro_inv: Matrix3<f64>,
+    gyro_bias: Vector3<f64>,
+}
+
+impl Prepared {
+    pub fn new(m: &ModelSpec) -> Result<Prepared, String> {
+        let g = &m.gyro;
+        let gyro = TriadErrors::new(g.bias_rad_s, g.scale_error, g.misalignment_rad, true);
+        let gyro_inv = gyro.matrix().try_inverse().ok_or("gyro error model is singular")?;
+        Ok(Prepared { plant: Plant::new(&m.rig)?, gyro, gyro_inv, gyro_bias: Vector3::from(g.bias_rad_s) })
+    }
+}
+
+/// A stretch of one recording simulated from one estimated state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    pub log: usize,
+    pub start: usize,
+    pub len: usize,
+}
+
+/// Recordings cut into windows, with each window's estimated initial readings and the noise σ.
+pub struct Dataset<'a> {
+    pub logs: &'a [Log],
+    pub windows: Vec<Window>,
+    pub y0: Vec<[f64; N_CH]>,
+    pub sigma: [f64; N_CH],
+    /// Ticks the initial state is refined over.
+    settle: usize,
+}
+
+/// The angle difference `a − b` wrapped into (−π, π].
+#[inline]
+pub fn wrap(a: f64) -> f64 {
+    let mut d = a % (2.0 * PI);
+    if d > PI {
+        d -= 2.0 * PI
+    } else if d <= -PI {
+        d += 2.0 * PI
+    }
+    d
+}
+
+fn is_angle(c: usize) -> bool {
+    (ATT..ATT + 3).contains(&c)
+}
+
+/// Each channel's white-noise σ over `logs`: the median absolute first difference / (√2 · 0.6745)
+/// (robust to the signal, which changes little from one 5 ms tick to the next), floored.
+pub fn noise_sigma(logs: &[Log], floor: &NoiseFloorConfig) -> [f64; N_CH] {
+    std::array::from_fn(|c| {
+        let mut d: Vec<f64> = logs
+            .iter()
+            .flat_map(|l| {
+                l.y.windows(2).map(move |w| {
+                    let x = w[1][c] - w[0][c];
+                    if is_angle(c) { wrap(x).abs() } else { x.abs() }
+                })
+            })
+            .collect();
+        let mad = if d.is_empty() {
+            0.0
+        } else {
+            let m = d.len() / 2;
+            *d.select_nth_unstable_by(m, f64::total_cmp).1
+        };
+        let f = match c {
+            _ if c < ATT => floor.gyro_rad_s,
+            _ if c < WHEEL => floor.attitude_rad,
+            _ if c < GAMMA => floor.wheel_rad_s,
+            _ if c < GAMMA_DOT => floor.gimbal_rad,
+            _ => floor.gimbal_rate_rad_s,
+        };
+        (mad / (std::f64::consts::SQRT_2 * 0.6745)).max(f)
+    })
+}
+
+/// Local straight-line fit of channel `c` of `log` over `[k−h, k+h]`, evaluated at `k`.
+fn local_fit(log: &Log, c: usize, k: usize, h: usize) -> f64 {
+    let (a, b) = (k.saturating_sub(h), (k + h).min(log.len() - 1));
+    let base = log.y[k][c];
+    let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in a..=b {
+        let x = i as f64 - k as f64;
+        let v = log.y[i][c] - base;
+        let y = if is_angle(c) { wrap(v) } else { v };
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        n += 1.0;
+    }
+    let det = n * sxx - sx * sx;
+    let intercept = if det.abs() > 0.0 { (sy * sxx - sx * sxy) / det } else { sy / n };
+    base + intercept
+}
+
+impl<'a> Dataset<'a> {
+    /// Every window of `cfg.length_s` in `logs` (after the skipped start), at most `max` of them
+    /// spread evenly.
+    pub fn new(logs: &'a [Log], cfg: &WindowConfig, sigma: [f64; N_CH], max: usize) -> Dataset<'a> {
+        let mut all = Vec::new();
+        for (li, l) in logs.iter().enumerate() {
+            let n = (cfg.length_s / l.dt_s).round().max(1.0) as usize;
+            let h = (cfg.initial_fit_half_width_s / l.dt_s).round() as usize;
+            let mut k = ((cfg.skip_start_s / l.dt_s).ceil() as usize).max(h);
+            while k + n < l.len() {
+                all.push(Window { log: li, start: k, len: n });
+                k += n;
+            }
+        }
+        let windows: Vec<Window> = if all.len() > max {
+            (0..max).map(|i| all[i * all.len() / max]).collect()
+        } else {
+            all
+        };
+        let y0 = windows
+            .iter()
+            .map(|w| {
+                let l = &logs[w.log];
+                let h = (cfg.initial_fit_half_width_s / l.dt_s).round() as usize;
+                std::array::from_fn(|c| local_fit(l, c, w.start, h))
+            })
+            .collect();
+        let settle = logs.first().map(|l| (cfg.initial_refine_s / l.dt_s).round() as usize).unwrap_or(0);
+        Dataset { logs, windows, y0, sigma, settle }
+    }
+
+    pub fn samples(&self) -> usize {
+        self.windows.iter().map(|w| w.len).sum()
+    }
+
+    /// The state a window starts from, for model `p`.
+    fn initial_state(&self, p: &Prepared, wi: usize) -> PlantState {
+        let w = self.windows[wi];
+        let log = &self.logs[w.log];
+        let y0 = &self.y0[wi];
+        let cmd = &log.cmd[w.start];
+        let mut st = p.plant.initial_state(
+            std::array::from_fn(|k| y0[GAMMA + k]),
+            std::array::from_fn(|k| y0[WHEEL + k]),
+        );
+        st.t_s = log.t_s[w.start];
+        st.body.q = match &log.est_q {
+            Some(e) => {
+                let q = e[w.start];
+                Quaternion::new(q[0], q[1], q[2], q[3]).normalize()
+            }
+            None => quat_from_euler(&Euler321 { phi: y0[ATT], theta: y0[ATT + 1], psi: y0[ATT + 2] }),
+        };
+        let g = Vector3::new(y0[GYRO], y0[GYRO + 1], y0[GYRO + 2]);
+        st.body.omega = p.gyro_inv * (g - p.gyro_bias);
+        for k in 0..N_UNITS {
+            let rate = if cmd.gimbal_lock[k] { 0.0 } else { y0[GAMMA_DOT + k] };
+            st.body.gamma_dot[k] = rate;
+            st.servo[k] = GimbalServoState::settled(rate);
+        }
+        let back = (MAX_DELAY_S / log.dt_s).ceil() as usize + 2;
+        p.plant.prime_delay(&mut st, &log.cmd[w.start.saturating_sub(back)..w.start]);
+        st
+    }
+
+    /// The initial state refined with the model itself: a straight-line fit is biased where the
+    /// rates kink (a set-point step, a thruster pulse at the window's start), so the model is run
+    /// over the first `settle` ticks and the mean offset of each rate, wheel speed and gimbal
+    /// reading from its prediction is taken out of the starting state.
+    fn refined_state(&self, p: &Prepared, wi: usize) -> PlantState {
+        let w = self.windows[wi];
+        let log = &self.logs[w.log];
+        let mut st = self.initial_state(p, wi);
+        let settle = self.settle.min(w.len);
+        if settle == 0 {
+            return st;
+        }
+        let mut trial = st.clone();
+        let mut mean = [0.0; N_CH];
+        for i in 0..settle {
+            p.plant.step(&mut trial, &log.cmd[w.start + i]);
+            let pred = predict(p, &trial);
+            for c in 0..N_CH {
+                mean[c] += (log.y[w.start + i + 1][c] - pred[c]) / settle as f64;
+            }
+        }
+        let dg = Vector3::new(mean[GYRO], mean[GYRO + 1], mean[GYRO + 2]);
+        st.body.omega += p.gyro_inv * dg;
+        let cmd = &log.cmd[w.start];
+        for k in 0..N_UNITS {
+            st.body.wheel_speed[k] += mean[WHEEL + k];
+            st.body.gamma[k] += mean[GAMMA + k];
+            if !cmd.gimbal_lock[k] {
+                st.body.gamma_dot[k] += mean[GAMMA_DOT + k];
+                st.servo[k] = GimbalServoState::settled(st.body.gamma_dot[k]);
+            }
+        }
+        st
+    }
+
+    /// Simulates window `wi` with `p`; calls `f(tick, normalised residuals, predicted readings)`
+    /// for each of its ticks after the start.
+    pub fn simulate(&self, p: &Prepared, wi: usize, mut f: impl FnMut(usize, &[f64; N_CH], &[f64; N_CH])) {
+        let w = self.windows[wi];
+        let log = &self.logs[w.log];
+        let mut st = self.refined_state(p, wi);
+        for i in 0..w.len {
+            let k = w.start + i;
+            p.plant.step(&mut st, &log.cmd[k]);
+            let pred = predict(p, &st);
+            let y = &log.y[k + 1];
+            let r: [f64; N_CH] = std::array::from_fn(|c| {
+                let d = y[c] - pred[c];
+                (if is_angle(c) { wrap(d) } else { d }) / self.sigma[c]
+            });
+            f(k + 1, &r, &pred);
+        }
+    }
+
+    /// Residual vectors of window `wi` (ticks × channels, row-major).
+    fn residual_vector(&self, p: &Prepared, wi: usize, out: &mut Vec<f64>) {
+        out.clear();
+        self.simulate(p, wi, |_, r, _| out.extend_from_slice(r));
+    }
+
+    /// The output-error statistics of `p` over every window.
+    pub fn stats(&self, p: &Prepared) -> Stats {
+        (0..self.windows.len())
+            .into_par_iter()
+            .map(|wi| {
+                let mut s = Stats::default();
+                self.simulate(p, wi, |_, r, _| s.add(r));
+                s
+            })
+            .reduce(Stats::default, Stats::merge)
+    }
+
+    /// The statistics of each recording separately (`n_logs` of them).
+    pub fn stats_per_log(&self, p: &Prepared) -> Vec<Stats> {
+        let per: Vec<(usize, Stats)> = (0..self.windows.len())
+            .into_par_iter()
+            .map(|wi| {
+                let mut s = Stats::default();
+                self.simulate(p, wi, |_, r, _| s.add(r));
+                (self.windows[wi].log, s)
+            })
+            .collect();
+        let mut out = vec![Stats::default(); self.logs.len()];
+        for (l, s) in per {
+            out[l] = out[l].clone().merge(s);
+        }
+        out
+    }
+
+    /// Output error and its forward-difference Jacobian: `perturbed[j]` is the model with
+    /// parameter `j` moved by `steps[j]` (in the fit's normalised units).
+    pub fn linearize(&self, base: &Prepared, perturbed: &[Prepared], steps: &[f64]) -> Linearization {
+        let p = perturbed.len();
+        (0..self.windows.len())
+            .into_par_iter()
+            .map(|wi| {
+                let mut r0 = Vec::new();
+                self.residual_vector(base, wi, &mut r0);
+                let mut lin = Linearization::zero(p);
+                for pair in r0.chunks(N_CH).collect::<Vec<_>>().windows(2) {
+                    for c in 0..N_CH {
+                        lin.lag1 += pair[0][c] * pair[1][c];
+                    }
+                }
+                for row in r0.chunks(N_CH) {
+                    lin.stats.add(row.try_into().unwrap_or(&[0.0; N_CH]));
+                }
+                let mut cols: Vec<Vec<f64>> = Vec::with_capacity(p);
+                let mut rj = Vec::new();
+                for (j, pj) in perturbed.iter().enumerate() {
+                    self.residual_vector(pj, wi, &mut rj);
+                    cols.push(rj.iter().zip(&r0).map(|(a, b)| (a - b) / steps[j]).collect());
+                }
+                for a in 0..p {
+                    lin.jtr[a] += cols[a].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
+                    for b in a..p {
+                        let v: f64 = cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum();
+                        lin.jtj[(a, b)] += v;
+                        if a != b {
+                            lin.jtj[(b, a)] += v;
+                        }
+                    }
+                }
+                lin
+            })
+            .reduce(|| Linearization::zero(p), Linearization::merge)
+    }
+}
+
+/// The readings model `p` predicts at state `st` (gyro through its error model; the DMU attitude
+/// as the true 3-2-1 angles, Eq. 5).
+pub fn predict(p: &Prepared, st: &PlantState) -> [f64; N_CH] {
+    let g = p.gyro.apply(&st.body.omega);
+    let e = euler_from_quat(&st.body.q);
+    let b = &st.body;
+    let mut y = [0.0; N_CH];
+    y[GYRO..GYRO + 3].copy_from_slice(g.as_slice());
+    y[ATT..ATT + 3].copy_from_slice(&[e.phi, e.theta, e.psi]);
+    y[WHEEL..WHEEL + 4].copy_from_slice(&b.wheel_speed);
+    y[GAMMA..GAMMA + 4].copy_from_slice(&b.gamma);
+    y[GAMMA_DOT..GAMMA_DOT + 4].copy_from_slice(&b.gamma_dot);
+    y
+}
+
+/// Sums of squared normalised residuals per channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stats {
+    pub sum_sq: [f64; N_CH],
+    pub samples: usize,
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Stats { sum_sq: [0.0; N_CH], samples: 0 }
+    }
+}
+
+impl Stats {
+    #[inline]
+    pub fn add(&mut self, r: &[f64; N_CH]) {
+        for c in 0..N_CH {
+            self.sum_sq[c] += r[c] * r[c];
+        }
+        self.samples += 1;
+    }
+    pub fn merge(mut self, o: Stats) -> Stats {
+        for c in 0..N_CH {
+            self.sum_sq[c] += o.sum_sq[c];
+        }
+        self.samples += o.samples;
+        self
+    }
+    /// Σ r² over every channel.
+    pub fn cost(&self) -> f64 {
+        self.sum_sq.iter().sum()
+    }
+    /// Mean r² per sample and channel: 1 when only white noise is left.
+    pub fn normalised(&self) -> f64 {
+        self.cost() / (self.samples.max(1) * N_CH) as f64
+    }
+    /// RMS of channel `c` in SI units, given the σ used.
+    pub fn rms_si(&self, c: usize, sigma: &[f64; N_CH]) -> f64 {
+        (self.sum_sq[c] / self.samples.max(1) as f64).sqrt() * sigma[c]
+    }
+}
+
+/// What one linearisation gives the fit.
+#[derive(Debug, Clone)]
+pub struct Linearization {
+    pub stats: Stats,
+    pub jtj: DMatrix<f64>,
+    pub jtr: DVector<f64>,
+    /// Σ r_t r_{t+1} (lag-1 products within windows), for the effective sample count.
+    pub lag1: f64,
+}
+
+impl Linearization {
+    fn zero(p: usize) -> Self {
+        Linearization { stats: Stats::default(), jtj: DMatrix::zeros(p, p), jtr: DVector::zeros(p), lag1: 0.0 }
+    }
+    fn merge(mut self, o: Linearization) -> Self {
+        self.stats = self.stats.merge(o.stats);
+        self.jtj += o.jtj;
+        self.jtr += o.jtr;
+        self.lag1 += o.lag1;
+        self
+    }
+    /// Lag-1 autocorrelation of the residuals.
+    pub fn rho(&self) -> f64 {
+        (self.lag1 / self.stats.cost().max(1e-300)).clamp(0.0, 0.999)
+    }
+}
+
+/// Channel names, for messages.
+pub fn channel_name(c: usize) -> &'static str {
+    CHANNELS[c].name
+}

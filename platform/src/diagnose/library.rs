@@ -1,0 +1,304 @@
+//! The library of candidate effects: what the reference model may lack, each with physical
+//! parameters, the range a real rig can have them in, and how it enters the model.
+//!
+//! Names are the library names, so results compare across tools. An effect enters through
+//! the same plant code the simulated rig runs (`model/`), or, for the gyro's errors, through the
+//! same sensor-error model (`sensors/errors.rs`, `m = (I + diag k) R(θ)ᵀ ω + b`).
+
+use super::config::LibraryConfig;
+use crate::config::RigConfig;
+use crate::model::cluster::N_UNITS;
+use serde::{Deserialize, Serialize};
+
+/// The gyro's deterministic errors as the diagnosis models them (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GyroErrors {
+    pub bias_rad_s: [f64; 3],
+    pub scale_error: [f64; 3],
+    pub misalignment_rad: [f64; 3],
+}
+
+/// A model the diagnosis simulates: the plant configuration and the gyro's error model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    pub rig: RigConfig,
+    pub gyro: GyroErrors,
+}
+
+/// One library effect.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    CoulombFriction,
+    ViscousFriction,
+    StribeckFriction,
+    BrakingTorque,
+    DeadZone,
+    GimbalLag,
+    CmOffset,
+    InertiaError,
+    GyroBias,
+    GyroScale,
+    Misalignment,
+    TimeDelay,
+    AeroDrag,
+    ThrustError,
+}
+
+/// A group of parameters of one kind: its key in `[library.<effect>.<kind>]` and how many.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamKind {
+    pub key: &'static str,
+    pub count: usize,
+}
+
+impl Effect {
+    pub const ALL: [Effect; 14] = [
+        Effect::CoulombFriction,
+        Effect::ViscousFriction,
+        Effect::StribeckFriction,
+        Effect::BrakingTorque,
+        Effect::DeadZone,
+        Effect::GimbalLag,
+        Effect::CmOffset,
+        Effect::InertiaError,
+        Effect::GyroBias,
+        Effect::GyroScale,
+        Effect::Misalignment,
+        Effect::TimeDelay,
+        Effect::AeroDrag,
+        Effect::ThrustError,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::CoulombFriction => "coulomb_friction",
+            Effect::ViscousFriction => "viscous_friction",
+            Effect::StribeckFriction => "stribeck_friction",
+            Effect::BrakingTorque => "braking_torque",
+            Effect::DeadZone => "dead_zone",
+            Effect::GimbalLag => "gimbal_lag",
+            Effect::CmOffset => "cm_offset",
+            Effect::InertiaError => "inertia_error",
+            Effect::GyroBias => "gyro_bias",
+            Effect::GyroScale => "gyro_scale",
+            Effect::Misalignment => "misalignment",
+            Effect::TimeDelay => "time_delay",
+            Effect::AeroDrag => "aero_drag",
+            Effect::ThrustError => "thrust_error",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.name() == name)
+    }
+
+    /// One line on what it is, for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Effect::CoulombFriction => "Coulomb friction of each wheel (Table 3, T_s0)",
+            Effect::ViscousFriction => "viscous friction of each wheel (Table 3, b)",
+            Effect::StribeckFriction => "Stribeck friction bump of each wheel near zero speed",
+            Effect::BrakingTorque => "amplifier braking torque when command opposes speed",
+            Effect::DeadZone => "torque-command dead-zone of each wheel amplifier",
+            Effect::GimbalLag => "gimbal rate servo lag, K/(tau s + 1) (Fig. 7)",
+            Effect::CmOffset => "centre-of-mass offset from the centre of rotation (gravity torque, Eq. 3)",
+            Effect::InertiaError => "platform principal inertias differ from the model (relative)",
+            Effect::GyroBias => "rate-gyro bias",
+            Effect::GyroScale => "rate-gyro scale-factor error",
+            Effect::Misalignment => "rate-gyro axes misaligned from the body axes",
+            Effect::TimeDelay => "transport delay from the computer's outputs to the actuators",
+            Effect::AeroDrag => "aerodynamic drag torque on the rotating platform, -c|w|w",
+            Effect::ThrustError => "thrust magnitude error of the TRCS (relative, all thrusters)",
+        }
+    }
+
+    /// Its parameter groups.
+    pub fn kinds(self) -> &'static [ParamKind] {
+        match self {
+            Effect::CoulombFriction => &[ParamKind { key: "coulomb_nm", count: N_UNITS }],
+            Effect::ViscousFriction => &[ParamKind { key: "viscous_nm_s_per_rad", count: N_UNITS }],
+            Effect::StribeckFriction => &[ParamKind { key: "peak_nm", count: N_UNITS }, ParamKind { key: "speed_rad_s", count: 1 }],
+            Effect::BrakingTorque => &[ParamKind { key: "coefficient_nm_s_per_rad", count: N_UNITS }],
+            Effect::DeadZone => &[ParamKind { key: "dead_zone_nm", count: N_UNITS }],
+            Effect::GimbalLag => &[ParamKind { key: "time_constant_s", count: 1 }, ParamKind { key: "gain", count: 1 }],
+            Effect::CmOffset => &[ParamKind { key: "offset_m", count: 3 }],
+            Effect::InertiaError => &[ParamKind { key: "relative", count: 3 }],
+            Effect::GyroBias => &[ParamKind { key: "bias_rad_s", count: 3 }],
+            Effect::GyroScale => &[ParamKind { key: "scale_error", count: 3 }],
+            Effect::Misalignment => &[ParamKind { key: "angle_rad", count: 3 }],
+            Effect::TimeDelay => &[ParamKind { key: "delay_s", count: 1 }],
+            Effect::AeroDrag => &[ParamKind { key: "coefficient_n_m_s2_per_rad2", count: 1 }],
+            Effect::ThrustError => &[ParamKind { key: "scale_error", count: 1 }],
+        }
+    }
+
+    pub fn n_params(self) -> usize {
+        self.kinds().iter().map(|k| k.count).sum()
+    }
+
+    /// Parameter names: the kind's key, with `_1.._4` per wheel or `_x/_y/_z` per axis.
+    pub fn param_names(self) -> Vec<String> {
+        let mut v = Vec::new();
+        for k in self.kinds() {
+            match k.count {
+                1 => v.push(k.key.to_string()),
+                3 => v.extend(["x", "y", "z"].map(|a| format!("{}_{a}", k.key))),
+                n => v.extend((1..=n).map(|i| format!("{}_{i}", k.key))),
+            }
+        }
+        v
+    }
+
+    /// Per parameter: (lower, upper, scale, initial) from the library configuration.
+    pub fn specs(self, lib: &LibraryConfig) -> Vec<(f64, f64, f64, f64)> {
+        let mut v = Vec::new();
+        for k in self.kinds() {
+            let s = lib.spec(self, k.key);
+            v.extend(std::iter::repeat_n((s.lower, s.upper, s.scale, s.initial), k.count));
+        }
+        v
+    }
+
+    /// Whether the effect acts on the plant (needs re-simulation) rather than on a sensor only.
+    pub fn is_dynamic(self) -> bool {
+        !matches!(self, Effect::GyroBias | Effect::GyroScale | Effect::Misalignment)
+    }
+
+    /// Whether `m` lacks the effect (so it is a candidate). Relative corrections (inertia, thrust,
+    /// gyro errors) are always candidates.
+    pub fn is_missing(self, m: &ModelSpec) -> bool {
+        let e = &m.rig.effects;
+        let wd = &m.rig.wheel_drive;
+        let zero = |v: &[f64]| v.iter().all(|x| *x == 0.0);
+        match self {
+            Effect::CoulombFriction => !e.coulomb_friction || zero(&wd.friction.coulomb_nm),
+            Effect::ViscousFriction => !e.viscous_friction || zero(&wd.friction.viscous_nm_s_per_rad),
+            Effect::StribeckFriction => !e.stribeck_friction || zero(&wd.friction.stribeck_peak_nm),
+            Effect::BrakingTorque => !e.braking_torque || zero(&wd.braking.coefficient_nm_s_per_rad),
+            Effect::DeadZone => !e.dead_zone || zero(&wd.dead_zone_nm),
+            Effect::GimbalLag => !e.gimbal_lag,
+            Effect::CmOffset => !e.cm_offset || zero(&m.rig.platform.cm_offset_m),
+            Effect::TimeDelay => !e.time_delay || m.rig.actuator_delay.delay_s == 0.0,
+            Effect::AeroDrag => !e.aero_drag || m.rig.aero_drag.coefficient_n_m_s2_per_rad2 == 0.0,
+            Effect::InertiaError | Effect::GyroBias | Effect::GyroScale | Effect::Misalignment | Effect::ThrustError => {
+                true
+            }
+        }
+    }
+
+    /// Puts the effect with parameters `p` (`n_params` of them) into `m`.
+    pub fn apply(self, p: &[f64], m: &mut ModelSpec) {
+        let rig = &mut m.rig;
+        let e = &mut rig.effects;
+        let wd = &mut rig.wheel_drive;
+        let four = |p: &[f64]| -> [f64; N_UNITS] { std::array::from_fn(|k| p[k]) };
+        let three = |p: &[f64]| -> [f64; 3] { [p[0], p[1], p[2]] };
+        match self {
+            Effect::CoulombFriction => {
+                e.coulomb_friction = true;
+                wd.friction.coulomb_nm = four(p);
+            }
+            Effect::ViscousFriction => {
+                e.viscous_friction = true;
+                wd.friction.viscous_nm_s_per_rad = four(p);
+            }
+            Effect::StribeckFriction => {
+                e.stribeck_friction = true;
+                wd.friction.stribeck_peak_nm = four(p);
+                wd.friction.stribeck_speed_rad_s = [p[N_UNITS]; N_UNITS];
+            }
+            Effect::BrakingTorque => {
+                e.braking_torque = true;
+                wd.braking.coefficient_nm_s_per_rad = four(p);
+            }
+            Effect::DeadZone => {
+                e.dead_zone = true;
+                wd.dead_zone_nm = four(p);
+            }
+            Effect::GimbalLag => {
+                e.gimbal_lag = true;
+                rig.gimbal_servo.time_constant_s = [p[0]; N_UNITS];
+                rig.gimbal_servo.gain = [p[1]; N_UNITS];
+            }
+            Effect::CmOffset => {
+                e.cm_offset = true;
+                rig.platform.cm_offset_m = three(p);
+            }
+            Effect::InertiaError => {
+                for i in 0..3 {
+                    rig.platform.inertia_kg_m2[i][i] *= 1.0 + p[i];
+                }
+            }
+            Effect::TimeDelay => {
+                e.time_delay = true;
+                rig.actuator_delay.delay_s = p[0];
+            }
+            Effect::AeroDrag => {
+                e.aero_drag = true;
+                rig.aero_drag.coefficient_n_m_s2_per_rad2 = p[0];
+            }
+            Effect::ThrustError => rig.thrusters.thrust_ref_n *= 1.0 + p[0],
+            Effect::GyroBias => m.gyro.bias_rad_s = three(p),
+            Effect::GyroScale => m.gyro.scale_error = three(p),
+            Effect::Misalignment => m.gyro.misalignment_rad = three(p),
+        }
+    }
+
+    /// Puts the effect into a simulated rig's true configuration (gap-bench): the plant effects as
+    /// [`apply`](Self::apply) does, the gyro's errors into its sensor model.
+    pub fn inject(self, p: &[f64], rig: &mut RigConfig) {
+        let mut m = ModelSpec { rig: rig.clone(), gyro: GyroErrors::default() };
+        self.apply(p, &mut m);
+        *rig = m.rig;
+        let g = &mut rig.sensors.rate_gyro;
+        let deg = 180.0 / std::f64::consts::PI;
+        match self {
+            Effect::GyroBias => g.bias_deg_s = m.gyro.bias_rad_s.map(|b| b * deg),
+            Effect::GyroScale => g.scale_factor_error = m.gyro.scale_error,
+            Effect::Misalignment => g.misalignment_rad = m.gyro.misalignment_rad,
+            _ => return,
+        }
+        rig.effects.sensor_errors = true;
+    }
+
+    /// Removes the effect from a model (a reference model that lacks it).
+    pub fn remove(self, m: &mut ModelSpec) {
+        let e = &mut m.rig.effects;
+        match self {
+            Effect::CoulombFriction => e.coulomb_friction = false,
+            Effect::ViscousFriction => e.viscous_friction = false,
+            Effect::StribeckFriction => e.stribeck_friction = false,
+            Effect::BrakingTorque => e.braking_torque = false,
+            Effect::DeadZone => e.dead_zone = false,
+            Effect::GimbalLag => e.gimbal_lag = false,
+            Effect::CmOffset => e.cm_offset = false,
+            Effect::TimeDelay => e.time_delay = false,
+            Effect::AeroDrag => e.aero_drag = false,
+            Effect::InertiaError | Effect::ThrustError => {}
+            Effect::GyroBias => m.gyro.bias_rad_s = [0.0; 3],
+            Effect::GyroScale => m.gyro.scale_error = [0.0; 3],
+            Effect::Misalignment => m.gyro.misalignment_rad = [0.0; 3],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_effect_has_names_and_enters_the_model() {
+        let base = ModelSpec { rig: RigConfig::default_rig(), gyro: GyroErrors::default() };
+        for e in Effect::ALL {
+            assert_eq!(Effect::from_name(e.name()), Some(e));
+            assert_eq!(e.param_names().len(), e.n_params());
+            let mut m = base.clone();
+            let p: Vec<f64> = (0..e.n_params()).map(|i| 0.01 + 0.001 * i as f64).collect();
+            e.apply(&p, &mut m);
+            assert_ne!(m, base, "{} changes nothing", e.name());
+            m.rig.validate().unwrap_or_else(|err| panic!("{}: {err}", e.name()));
+        }
+        println!("{} effects, {} parameters", Effect::ALL.len(), Effect::ALL.iter().map(|e| e.n_params()).sum::<usize>());
+    }
+}
