@@ -58,13 +58,17 @@ pub struct RegimeConfig {
 }
 
 /// One parameter kind's range, scale and starting value.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParamSpec {
     pub lower: f64,
     pub upper: f64,
     pub scale: f64,
     pub initial: f64,
+    /// Values to try before the gradient step, for a parameter the output depends on in steps
+    /// (a delay acting on valves resolves to whole control periods) or far from linearly.
+    #[serde(default)]
+    pub grid: Vec<f64>,
 }
 
 /// `[library.<effect>.<kind>]`.
@@ -78,8 +82,8 @@ impl LibraryConfig {
         self.0
             .get(effect.name())
             .and_then(|m| m.get(key))
-            .copied()
-            .unwrap_or(ParamSpec { lower: f64::NAN, upper: f64::NAN, scale: f64::NAN, initial: f64::NAN })
+            .cloned()
+            .unwrap_or(ParamSpec { lower: f64::NAN, upper: f64::NAN, scale: f64::NAN, initial: f64::NAN, grid: vec![] })
     }
 
     fn validate(&self) -> Result<()> {
@@ -105,10 +109,11 @@ impl LibraryConfig {
                 let ok = [s.lower, s.upper, s.scale, s.initial].iter().all(|v| v.is_finite())
                     && s.lower < s.upper
                     && s.scale > 0.0
-                    && (s.lower..=s.upper).contains(&s.initial);
+                    && (s.lower..=s.upper).contains(&s.initial)
+                    && s.grid.iter().all(|g| (s.lower..=s.upper).contains(g));
                 if !ok {
                     bail!(
-                        "library.{}.{}: needs finite lower < upper, scale > 0 and lower <= initial <= upper (got {s:?})",
+                        "library.{}.{}: needs finite lower < upper, scale > 0, and initial and grid values within [lower, upper] (got {s:?})",
                         e.name(),
                         k.key
                     );

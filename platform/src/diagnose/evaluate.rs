@@ -204,11 +204,20 @@ impl<'a> Dataset<'a> {
             p.plant.step(&mut trial, &log.cmd[w.start + i]);
             let pred = predict(p, &trial);
             for c in 0..N_CH {
-                mean[c] += (log.y[w.start + i + 1][c] - pred[c]) / settle as f64;
+                let d = log.y[w.start + i + 1][c] - pred[c];
+                mean[c] += if is_angle(c) { wrap(d) } else { d } / settle as f64;
             }
         }
         let dg = Vector3::new(mean[GYRO], mean[GYRO + 1], mean[GYRO + 2]);
         st.body.omega += p.gyro_inv * dg;
+        // The estimator's attitude is only a first guess (a bad gyro misleads it): take out its
+        // mean offset from the absolute attitude sensor too.
+        let e = euler_from_quat(&st.body.q);
+        st.body.q = quat_from_euler(&Euler321 {
+            phi: e.phi + mean[ATT],
+            theta: e.theta + mean[ATT + 1],
+            psi: e.psi + mean[ATT + 2],
+        });
         let cmd = &log.cmd[w.start];
         for k in 0..N_UNITS {
             st.body.wheel_speed[k] += mean[WHEEL + k];

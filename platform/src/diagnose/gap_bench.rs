@@ -74,57 +74,57 @@ impl GapBenchConfig {
     }
 }
 
-/// A seeded command series: RW near zero wheel speed, RW with a wheel bias, VSCMG, CMG,
-/// thrusters, repeated; set-points, excitations and biases drawn from `seed`.
+/// A seeded command series. It starts with the gimbals at 0° and the wheels at a momentum-free
+/// 1500 rpm: VSCMG then CMG set-point steps (gimbal motion, servo lag), then cycles of RW with a
+/// wheel bias (viscous friction, braking), RW with the wheels near zero (stiction, Stribeck,
+/// dead-zone) and thrusters (pulsed firing). Set-points, excitations and biases are drawn from
+/// `seed`. (CMG modes come first because RW mode locks the gimbals at 90°, 5° from the travel trip.)
 pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut steps = Vec::new();
     let mut at = |t: f64, c: Command| steps.push(Step { t_s: t, command: c });
-    let mut t = 0.0;
-    at(0.0, Command::SetMode { mode: Mode::Rw, confirm: false });
+    let target = |rng: &mut ChaCha8Rng, tilt: f64, yaw: f64| Command::SetAttitudeTarget {
+        euler_deg: [rng.random_range(-tilt..tilt), rng.random_range(-tilt..tilt), rng.random_range(-yaw..yaw)],
+    };
+    let excite = |rng: &mut ChaCha8Rng, d: f64| Command::Excitation {
+        amplitude_n_m: std::array::from_fn(|_| rng.random_range(0.02..0.06)),
+        frequency_hz: rng.random_range(0.1..0.35),
+        duration_s: d,
+    };
+    at(0.0, Command::SetMode { mode: Mode::Vscmg, confirm: false });
+    for dt in [0.5, 6.0, 12.0] {
+        at(dt, target(&mut rng, 2.0, 12.0));
+    }
+    at(18.0, Command::SetMode { mode: Mode::Cmg, confirm: false });
+    for dt in [18.5, 24.0, 30.0] {
+        at(dt, target(&mut rng, 2.0, 12.0));
+    }
+    let mut t = 36.0;
     while t < duration_s {
-        let target = |rng: &mut ChaCha8Rng, tilt: f64, yaw: f64| Command::SetAttitudeTarget {
-            euler_deg: [rng.random_range(-tilt..tilt), rng.random_range(-tilt..tilt), rng.random_range(-yaw..yaw)],
-        };
-        let excite = |rng: &mut ChaCha8Rng, d: f64| Command::Excitation {
-            amplitude_n_m: std::array::from_fn(|_| rng.random_range(0.02..0.06)),
-            frequency_hz: rng.random_range(0.1..0.35),
-            duration_s: d,
-        };
-        // RW, wheels near zero: stiction, Stribeck, dead-zone, Coulomb sign changes.
+        // RW with a bias: viscous friction, braking (commands opposing the speed), gyroscopic terms.
+        let bias = rng.random_range(400.0..700.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
         at(t, Command::SetMode { mode: Mode::Rw, confirm: false });
+        at(t, Command::SetWheelBias { rpm: bias });
+        at(t + 3.0, target(&mut rng, 5.0, 30.0));
+        at(t + 5.0, excite(&mut rng, 7.0));
+        at(t + 13.0, target(&mut rng, 4.0, 20.0));
+        t += 20.0;
+        // RW, wheels near zero: stiction, Stribeck, dead-zone, Coulomb sign changes.
         at(t, Command::SetWheelBias { rpm: 0.0 });
         at(t + 0.5, target(&mut rng, 5.0, 30.0));
         at(t + 2.0, excite(&mut rng, 8.0));
         at(t + 11.0, target(&mut rng, 5.0, 30.0));
         at(t + 16.0, target(&mut rng, 3.0, 10.0));
         t += 20.0;
-        // RW with a bias: viscous friction, braking (commands opposing the speed), gyroscopic terms.
-        let bias = rng.random_range(1300.0..1800.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-        at(t, Command::SetWheelBias { rpm: bias });
-        at(t + 7.0, target(&mut rng, 5.0, 30.0));
-        at(t + 9.0, excite(&mut rng, 7.0));
-        at(t + 16.0, target(&mut rng, 4.0, 20.0));
-        t += 20.0;
-        // VSCMG then CMG: gimbal motion (servo lag, gimbal transients).
-        at(t, Command::SetMode { mode: Mode::Vscmg, confirm: false });
-        for dt in [1.0, 7.0, 13.0] {
-            at(t + dt, target(&mut rng, 4.0, 30.0));
-        }
-        t += 18.0;
-        at(t, Command::SetMode { mode: Mode::Cmg, confirm: false });
-        for dt in [1.0, 7.0, 13.0] {
-            at(t + dt, target(&mut rng, 4.0, 30.0));
-        }
-        t += 18.0;
-        // Thrusters: pulsed firing (thrust magnitude).
+        // Thrusters: pulsed firing (thrust magnitude, delays).
         at(t, Command::SetMode { mode: Mode::Thrusters, confirm: true });
         at(t + 1.0, target(&mut rng, 4.0, 30.0));
         at(t + 8.0, target(&mut rng, 4.0, 30.0));
         t += 16.0;
     }
     steps.retain(|s| s.t_s < duration_s);
-    (InitialState { gimbal_deg: [90.0; 4], ..InitialState::default() }, steps)
+    let initial = InitialState { wheel_rpm: [1500.0; 4], ..InitialState::default() };
+    (initial, steps)
 }
 
 /// Records one session of the series `series_seed` on `rig` (sensor noise seeded by `noise_seed`).

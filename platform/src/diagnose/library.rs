@@ -150,6 +150,29 @@ impl Effect {
         v
     }
 
+    /// Starting points to try: for each value of the (first) parameter kind with a grid, the
+    /// initial values with that kind set to it. Empty: no grid.
+    pub fn grid_starts(self, lib: &LibraryConfig) -> Vec<Vec<f64>> {
+        let init: Vec<f64> = self.specs(lib).iter().map(|s| s.3).collect();
+        let mut at = 0;
+        for k in self.kinds() {
+            let spec = lib.spec(self, k.key);
+            if !spec.grid.is_empty() {
+                return spec
+                    .grid
+                    .iter()
+                    .map(|g| {
+                        let mut v = init.clone();
+                        v[at..at + k.count].fill(*g);
+                        v
+                    })
+                    .collect();
+            }
+            at += k.count;
+        }
+        Vec::new()
+    }
+
     /// Per parameter: (lower, upper, scale, initial) from the library configuration.
     pub fn specs(self, lib: &LibraryConfig) -> Vec<(f64, f64, f64, f64)> {
         let mut v = Vec::new();

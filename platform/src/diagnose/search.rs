@@ -85,11 +85,11 @@ fn improvement(before: f64, after: f64) -> f64 {
     (before - after) / before.max(1e-300)
 }
 
-/// Is `p` pinned at a bound that is not the effect's "absent" value?
+/// Is `p` pinned at a bound that is neither the effect's starting value nor zero?
 fn pinned(e: Effect, p: &[f64], cfg: &DiagnosisConfig) -> Option<String> {
     for ((name, &v), (lo, hi, _, init)) in e.param_names().iter().zip(p).zip(e.specs(&cfg.library)) {
         let m = cfg.accept.bound_margin * (hi - lo);
-        let at_lo = v <= lo + m && lo != init;
+        let at_lo = v <= lo + m && lo != init && lo != 0.0;
         let at_hi = v >= hi - m && hi != init;
         if at_lo || at_hi {
             return Some(format!("{name} = {v:.4e} is pinned at its plausible bound [{lo:.3e}, {hi:.3e}]"));
@@ -144,7 +144,19 @@ pub fn search(
                 upper: specs.iter().map(|s| s.1).collect(),
                 scale: specs.iter().map(|s| s.2).collect(),
             };
-            let theta0: Vec<f64> = specs.iter().map(|s| s.3).collect();
+            let mut theta0: Vec<f64> = specs.iter().map(|s| s.3).collect();
+            let grid = e.grid_starts(&cfg.library);
+            if !grid.is_empty() {
+                let mut best = f64::INFINITY;
+                for g in grid {
+                    let c = problem.stats(&g).map_err(|e| anyhow!("fit: {e}"))?.cost();
+                    sims += 1;
+                    if c < best {
+                        best = c;
+                        theta0 = g;
+                    }
+                }
+            }
             let r = problem.fit(&theta0, &cfg.fit, 1).map_err(|e| anyhow!("fit: {e}"))?;
             sims += r.simulations;
             screened.push((e, r));
