@@ -15,6 +15,7 @@ pub mod checks;
 mod commands;
 mod plots;
 mod replay;
+mod reports;
 mod status;
 mod style;
 
@@ -355,6 +356,11 @@ impl GroundApp {
     }
 
     /// Records a main button's rectangle (for [`GroundApp::widget_rects`]) and passes it on.
+    /// The WebSocket address of the link, if there is one.
+    fn link_url(&self) -> Option<String> {
+        self.link.as_ref().map(|l| l.url().to_string())
+    }
+
     fn track(&mut self, name: &str, r: egui::Response) -> egui::Response {
         self.rects.push((name.to_string(), r.rect));
         r

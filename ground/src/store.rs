@@ -3,7 +3,9 @@
 //! server messages only; memory stays bounded in long sessions.
 
 use shared::mode::Event;
-use shared::protocol::{AckStatus, Bucket, HistoryEntry, PlatformSummary, Role, ServerMessage, SessionEntry};
+use shared::protocol::{
+    AckStatus, Bucket, HistoryEntry, PlatformSummary, ReportEntry, Role, ServerMessage, SessionEntry,
+};
 use shared::telemetry::Telemetry;
 use std::collections::{BTreeMap, VecDeque};
 
@@ -129,6 +131,8 @@ pub struct Store {
     pub history: Vec<HistoryEntry>,
     pub sent: Vec<SentCommand>,
     pub sessions: Vec<SessionEntry>,
+    /// Diagnosis reports the platform serves.
+    pub reports: Vec<ReportEntry>,
     pub ranges: BTreeMap<String, Vec<Bucket>>,
     /// The last error the platform answered.
     pub last_error: Option<String>,
@@ -230,6 +234,7 @@ impl Store {
             ServerMessage::Authority { holder } => self.authority = holder,
             ServerMessage::History { entries } => self.history = entries,
             ServerMessage::Sessions { sessions } => self.sessions = sessions,
+            ServerMessage::Reports { reports } => self.reports = reports,
             ServerMessage::Replay { session, playing, speed, t_s, duration_s } => {
                 self.replaying = true;
                 self.replay = Some((session, playing, speed, t_s, duration_s));

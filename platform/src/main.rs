@@ -66,6 +66,9 @@ enum Command {
         /// Folder of the session files.
         #[arg(long, default_value = "sessions")]
         sessions: PathBuf,
+        /// Folder of diagnosis reports, served at /reports (default: SESSIONS/reports).
+        #[arg(long)]
+        reports: Option<PathBuf>,
         /// Operator token file (created with a fresh token if missing); else IACS_OPERATOR_TOKEN.
         #[arg(long)]
         token_file: Option<PathBuf>,
@@ -241,7 +244,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Serve { config, flight, bind, sessions, token_file, web, link, tilt_deg, seed, duration } => {
+        Command::Serve { config, flight, bind, sessions, reports, token_file, web, link, tilt_deg, seed, duration } => {
             let rig = platform::config::RigConfig::load(&config)?;
             let flight = match flight {
                 Some(p) => platform::fsw::config::FlightConfig::load(&p)?,
@@ -276,6 +279,7 @@ fn run(cli: Cli) -> Result<()> {
                 flight,
                 link,
                 bind,
+                reports_dir: reports.unwrap_or_else(|| sessions.join("reports")),
                 sessions_dir: sessions,
                 token_file,
                 web_dir: web,

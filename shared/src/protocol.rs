@@ -92,6 +92,8 @@ pub enum ClientMessage {
     History,
     /// The recorded sessions.
     ListSessions,
+    /// The sim-to-real diagnosis reports the platform serves (`platform diagnose --report`).
+    ListReports,
     /// Start replaying a session to this client (commanding is off while replaying).
     ReplayOpen {
         #[schemars(length(min = 1, max = MAX_SESSION_BYTES))]
@@ -147,6 +149,18 @@ pub struct HistoryEntry {
     pub status: AckStatus,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+}
+
+/// A diagnosis report the platform serves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReportEntry {
+    /// Folder name in the reports folder.
+    pub name: String,
+    /// Where the page is, relative to the server (`/reports/NAME/index.html`).
+    pub url: String,
+    /// The effects the diagnosis accepted, in order (library names).
+    pub accepted: Vec<String>,
 }
 
 /// A recorded session.
@@ -221,6 +235,9 @@ pub enum ServerMessage {
     Sessions {
         sessions: Vec<SessionEntry>,
     },
+    Reports {
+        reports: Vec<ReportEntry>,
+    },
     /// State of this client's replay.
     Replay {
         session: String,
@@ -248,6 +265,7 @@ impl ClientMessage {
             ClientMessage::Heartbeat => "heartbeat",
             ClientMessage::History => "history",
             ClientMessage::ListSessions => "list_sessions",
+            ClientMessage::ListReports => "list_reports",
             ClientMessage::ReplayOpen { .. } => "replay_open",
             ClientMessage::ReplayControl { .. } => "replay_control",
             ClientMessage::ReplayClose => "replay_close",
@@ -356,6 +374,7 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
         | ClientMessage::Heartbeat
         | ClientMessage::History
         | ClientMessage::ListSessions
+        | ClientMessage::ListReports
         | ClientMessage::ReplayControl { control: ReplayAction::Play | ReplayAction::Pause }
         | ClientMessage::ReplayClose => {}
     }

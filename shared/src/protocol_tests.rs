@@ -38,6 +38,7 @@ fn client_samples() -> Vec<ClientMessage> {
         ClientMessage::Heartbeat,
         ClientMessage::History,
         ClientMessage::ListSessions,
+        ClientMessage::ListReports,
         ClientMessage::ReplayOpen { session: "2025-03-01T12-00-00.mcap".into() },
         ClientMessage::ReplayControl { control: ReplayAction::Play },
         ClientMessage::ReplayControl { control: ReplayAction::Pause },
@@ -173,6 +174,13 @@ fn server_samples() -> Vec<ServerMessage> {
                 SessionEntry { name: "a.mcap".into(), bytes: 1_048_576, duration_s: Some(600.0), live: false },
                 SessionEntry { name: "b.mcap".into(), bytes: 4096, duration_s: None, live: true },
             ],
+        },
+        ServerMessage::Reports {
+            reports: vec![ReportEntry {
+                name: "rig-2026-12-13".into(),
+                url: "/reports/rig-2026-12-13/index.html".into(),
+                accepted: vec!["coulomb_friction".into(), "gimbal_lag".into()],
+            }],
         },
         ServerMessage::Replay { session: "a.mcap".into(), playing: true, speed: 4.0, t_s: 12.5, duration_s: 600.0 },
         ServerMessage::Range {

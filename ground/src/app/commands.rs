@@ -43,6 +43,7 @@ impl GroundApp {
         section(ui, "Wheels, estimator, thrusters", false, |ui| self.misc_panel(ui));
         section(ui, "Interlocks", false, |ui| self.interlock_panel(ui));
         section(ui, "Replay", true, |ui| self.replay_panel(ui));
+        section(ui, "Diagnosis reports", false, |ui| self.reports_panel(ui));
     }
 
     fn connection_panel(&mut self, ui: &mut Ui) {

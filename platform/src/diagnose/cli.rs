@@ -48,7 +48,9 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         None => (RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string()),
     };
     if a.holdout.is_empty() {
-        bail!("diagnose: give held-out recordings with --holdout (recorded with different commands than the training ones)");
+        bail!(
+            "diagnose: give held-out recordings with --holdout (recorded with different commands than the training ones)"
+        );
     }
     let train = load_all(&a.recordings)?;
     let holdout = load_all(&a.holdout)?;
@@ -164,7 +166,7 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     for (w, s) in &cases {
         bar.set_message(format!("{} seed {s}", w.label()));
         let r = gap_bench::run_case(w, *s, &bench, &cfg, train_s, holdout_s, a.dump.as_deref())?;
-        bar.println(format!(
+        let line = format!(
             "{:<40} seed {:>3}: found [{}] param err {:?} gap closed {:.2} ({:.1} s)",
             r.withheld,
             r.seed,
@@ -172,7 +174,13 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
             r.parameter_error.values().map(|v| format!("{:.1}%", 100.0 * v)).collect::<Vec<_>>(),
             r.holdout_gap_closed,
             r.diagnose_s
-        ));
+        );
+        // A hidden bar (output not a terminal) prints nothing: print the line then.
+        if bar.is_hidden() {
+            println!("{line}");
+        } else {
+            bar.println(line);
+        }
         runs.push(r);
         bar.inc(1);
     }
@@ -200,7 +208,15 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
 /// The speed benchmark: a 10-minute training session (plus held-out ones) diagnosed end to end.
 fn speed(bench: &GapBenchConfig, cfg: &DiagnosisConfig) -> Result<()> {
     let started = Instant::now();
-    let r = gap_bench::run_case(&Withheld::One(Effect::CoulombFriction), 1, bench, cfg, 600.0, bench.holdout_duration_s, None)?;
+    let r = gap_bench::run_case(
+        &Withheld::One(Effect::CoulombFriction),
+        1,
+        bench,
+        cfg,
+        600.0,
+        bench.holdout_duration_s,
+        None,
+    )?;
     println!(
         "diagnosis of a 600 s training session + {} x {} s held out: {:.1} s on {} threads (target 20 s on 2 cores; ratio {:.2}); found [{}]; recording took {:.1} s",
         bench.holdout_recordings,

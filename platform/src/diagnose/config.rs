@@ -79,11 +79,13 @@ pub struct LibraryConfig(BTreeMap<String, BTreeMap<String, ParamSpec>>);
 impl LibraryConfig {
     /// The spec of `effect`'s parameter kind `key` (validated to exist).
     pub fn spec(&self, effect: Effect, key: &str) -> ParamSpec {
-        self.0
-            .get(effect.name())
-            .and_then(|m| m.get(key))
-            .cloned()
-            .unwrap_or(ParamSpec { lower: f64::NAN, upper: f64::NAN, scale: f64::NAN, initial: f64::NAN, grid: vec![] })
+        self.0.get(effect.name()).and_then(|m| m.get(key)).cloned().unwrap_or(ParamSpec {
+            lower: f64::NAN,
+            upper: f64::NAN,
+            scale: f64::NAN,
+            initial: f64::NAN,
+            grid: vec![],
+        })
     }
 
     fn validate(&self) -> Result<()> {
@@ -156,7 +158,9 @@ impl DiagnosisConfig {
 
     pub fn validate(&self) -> Result<()> {
         let w = &self.windows;
-        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(anyhow!("{k} must be positive, got {v}")) };
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(anyhow!("{k} must be positive, got {v}")) }
+        };
         pos("windows.length_s", w.length_s)?;
         pos("windows.initial_fit_half_width_s", w.initial_fit_half_width_s)?;
         if !(w.initial_refine_s.is_finite() && (0.0..w.length_s).contains(&w.initial_refine_s)) {

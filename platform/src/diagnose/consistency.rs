@@ -94,7 +94,8 @@ pub fn gyro_vs_attitude(logs: &[Log]) -> ConsistencyCheck {
 /// `|B|` against the lab field of `rig`.
 pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck> {
     let b0 = Vector3::from(rig.sensors.environment.magnetic_field_inertial_t).norm();
-    let norms: Vec<f64> = logs.iter().filter_map(|l| l.mag_t.as_ref()).flatten().map(|m| Vector3::from(*m).norm()).collect();
+    let norms: Vec<f64> =
+        logs.iter().filter_map(|l| l.mag_t.as_ref()).flatten().map(|m| Vector3::from(*m).norm()).collect();
     if norms.is_empty() {
         return None;
     }

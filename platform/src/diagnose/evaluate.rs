@@ -135,11 +135,8 @@ impl<'a> Dataset<'a> {
                 k += n;
             }
         }
-        let windows: Vec<Window> = if all.len() > max {
-            (0..max).map(|i| all[i * all.len() / max]).collect()
-        } else {
-            all
-        };
+        let windows: Vec<Window> =
+            if all.len() > max { (0..max).map(|i| all[i * all.len() / max]).collect() } else { all };
         let y0 = windows
             .iter()
             .map(|w| {
@@ -162,10 +159,8 @@ impl<'a> Dataset<'a> {
         let log = &self.logs[w.log];
         let y0 = &self.y0[wi];
         let cmd = &log.cmd[w.start];
-        let mut st = p.plant.initial_state(
-            std::array::from_fn(|k| y0[GAMMA + k]),
-            std::array::from_fn(|k| y0[WHEEL + k]),
-        );
+        let mut st =
+            p.plant.initial_state(std::array::from_fn(|k| y0[GAMMA + k]), std::array::from_fn(|k| y0[WHEEL + k]));
         st.t_s = log.t_s[w.start];
         st.body.q = match &log.est_q {
             Some(e) => {

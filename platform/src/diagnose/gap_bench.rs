@@ -52,7 +52,13 @@ impl GapBenchConfig {
         for e in Effect::ALL {
             let v = c.truth.get(e.name()).ok_or_else(|| anyhow!("truth.{}: missing", e.name()))?;
             if v.len() != e.n_params() {
-                bail!("truth.{}: {} values, the effect has {} ({:?})", e.name(), v.len(), e.n_params(), e.param_names());
+                bail!(
+                    "truth.{}: {} values, the effect has {} ({:?})",
+                    e.name(),
+                    v.len(),
+                    e.n_params(),
+                    e.param_names()
+                );
             }
         }
         for k in c.truth.keys() {
@@ -128,7 +134,14 @@ pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
 }
 
 /// Records one session of the series `series_seed` on `rig` (sensor noise seeded by `noise_seed`).
-pub fn record(rig: &RigConfig, flight: &FlightConfig, series_seed: u64, noise_seed: u64, duration_s: f64, name: &str) -> Result<Log> {
+pub fn record(
+    rig: &RigConfig,
+    flight: &FlightConfig,
+    series_seed: u64,
+    noise_seed: u64,
+    duration_s: f64,
+    name: &str,
+) -> Result<Log> {
     let (initial, steps) = command_series(series_seed, duration_s);
     let exp = Experiment {
         name: name.to_string(),
@@ -239,7 +252,8 @@ pub fn run_case(
     for e in &wanted {
         if let Some(a) = d.accepted.iter().find(|a| a.effect == e.name()) {
             let truth = bench.truth_of(*e);
-            let est: Vec<f64> = e.param_names().iter().map(|n| a.parameters.get(n).copied().unwrap_or(f64::NAN)).collect();
+            let est: Vec<f64> =
+                e.param_names().iter().map(|n| a.parameters.get(n).copied().unwrap_or(f64::NAN)).collect();
             let num: f64 = est.iter().zip(&truth).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
             let den: f64 = truth.iter().map(|b| b * b).sum::<f64>().sqrt();
             parameter_error.insert(e.name().to_string(), num / den.max(1e-300));
@@ -325,7 +339,11 @@ pub fn table(rows: &[EffectRow], nulls: &[RunResult]) -> String {
         fp,
         nulls.len(),
         100.0 * fp as f64 / nulls.len().max(1) as f64,
-        nulls.iter().filter(|r| !r.found.is_empty()).map(|r| format!(" [seed {}: {}]", r.seed, r.found.join(","))).collect::<String>()
+        nulls
+            .iter()
+            .filter(|r| !r.found.is_empty())
+            .map(|r| format!(" [seed {}: {}]", r.seed, r.found.join(",")))
+            .collect::<String>()
     );
     s
 }

@@ -98,7 +98,7 @@ impl Effect {
         match self {
             Effect::CoulombFriction => "Coulomb friction of each wheel (Table 3, T_s0)",
             Effect::ViscousFriction => "viscous friction of each wheel (Table 3, b)",
-            Effect::StribeckFriction => "Stribeck friction bump of each wheel near zero speed",
+            Effect::StribeckFriction => "Stribeck friction bump near zero wheel speed (same for the four bearings)",
             Effect::BrakingTorque => "amplifier braking torque when command opposes speed",
             Effect::DeadZone => "torque-command dead-zone of each wheel amplifier",
             Effect::GimbalLag => "gimbal rate servo lag, K/(tau s + 1) (Fig. 7)",
@@ -118,7 +118,9 @@ impl Effect {
         match self {
             Effect::CoulombFriction => &[ParamKind { key: "coulomb_nm", count: N_UNITS }],
             Effect::ViscousFriction => &[ParamKind { key: "viscous_nm_s_per_rad", count: N_UNITS }],
-            Effect::StribeckFriction => &[ParamKind { key: "peak_nm", count: N_UNITS }, ParamKind { key: "speed_rad_s", count: 1 }],
+            Effect::StribeckFriction => {
+                &[ParamKind { key: "peak_nm", count: 1 }, ParamKind { key: "speed_rad_s", count: 1 }]
+            }
             Effect::BrakingTorque => &[ParamKind { key: "coefficient_nm_s_per_rad", count: N_UNITS }],
             Effect::DeadZone => &[ParamKind { key: "dead_zone_nm", count: N_UNITS }],
             Effect::GimbalLag => &[ParamKind { key: "time_constant_s", count: 1 }, ParamKind { key: "gain", count: 1 }],
@@ -204,9 +206,11 @@ impl Effect {
             Effect::CmOffset => !e.cm_offset || zero(&m.rig.platform.cm_offset_m),
             Effect::TimeDelay => !e.time_delay || m.rig.actuator_delay.delay_s == 0.0,
             Effect::AeroDrag => !e.aero_drag || m.rig.aero_drag.coefficient_n_m_s2_per_rad2 == 0.0,
-            Effect::InertiaError | Effect::GyroBias | Effect::GyroScale | Effect::Misalignment | Effect::ThrustError => {
-                true
-            }
+            Effect::InertiaError
+            | Effect::GyroBias
+            | Effect::GyroScale
+            | Effect::Misalignment
+            | Effect::ThrustError => true,
         }
     }
 
@@ -228,8 +232,10 @@ impl Effect {
             }
             Effect::StribeckFriction => {
                 e.stribeck_friction = true;
-                wd.friction.stribeck_peak_nm = four(p);
-                wd.friction.stribeck_speed_rad_s = [p[N_UNITS]; N_UNITS];
+                // One bump for the four identical bearings: the data near zero speed are too few to
+                // resolve four peaks (the Coulomb level, seen at every speed, is per wheel).
+                wd.friction.stribeck_peak_nm = [p[0]; N_UNITS];
+                wd.friction.stribeck_speed_rad_s = [p[1]; N_UNITS];
             }
             Effect::BrakingTorque => {
                 e.braking_torque = true;
@@ -322,6 +328,10 @@ mod tests {
             assert_ne!(m, base, "{} changes nothing", e.name());
             m.rig.validate().unwrap_or_else(|err| panic!("{}: {err}", e.name()));
         }
-        println!("{} effects, {} parameters", Effect::ALL.len(), Effect::ALL.iter().map(|e| e.n_params()).sum::<usize>());
+        println!(
+            "{} effects, {} parameters",
+            Effect::ALL.len(),
+            Effect::ALL.iter().map(|e| e.n_params()).sum::<usize>()
+        );
     }
 }

@@ -101,7 +101,10 @@ impl Log {
         match path.extension().and_then(|e| e.to_str()) {
             Some("mcap") => Self::from_session(path),
             Some("csv") => Self::from_csv(path),
-            _ => bail!("{}: a recording must be a session (.mcap) or a CSV log (.csv, docs/diagnosis.md)", path.display()),
+            _ => bail!(
+                "{}: a recording must be a session (.mcap) or a CSV log (.csv, docs/diagnosis.md)",
+                path.display()
+            ),
         }
     }
 
@@ -149,8 +152,7 @@ impl Log {
         if session.channel("/raw/inputs").is_some() {
             let flight = FlightConfig::default_flight();
             let rig = crate::config::RigConfig::default_rig();
-            let mut cal =
-                Calibration::new(&flight.calibration, &rig.sensors.dmu, rig.platform.gravity_m_s2);
+            let mut cal = Calibration::new(&flight.calibration, &rig.sensors.dmu, rig.platform.gravity_m_s2);
             let by_t: HashMap<u64, usize> =
                 log.t_s.iter().enumerate().map(|(i, t)| ((t * 1e6).round() as u64, i)).collect();
             let mut mag = vec![[f64::NAN; 3]; log.len()];
@@ -178,7 +180,12 @@ impl Log {
         }
         let mut d: Vec<f64> = self.t_s.windows(2).map(|w| w[1] - w[0]).collect();
         if let Some(i) = d.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
-            bail!("{what}: time does not increase at sample {} (t_s = {} then {})", i + 1, self.t_s[i], self.t_s[i + 1]);
+            bail!(
+                "{what}: time does not increase at sample {} (t_s = {} then {})",
+                i + 1,
+                self.t_s[i],
+                self.t_s[i + 1]
+            );
         }
         let raw = d.clone();
         d.sort_by(f64::total_cmp);
@@ -334,7 +341,10 @@ pub fn csv_required_columns() -> Vec<String> {
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_rate_cmd_rad_s_{k}")));
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_lock_{k}")));
     c.extend((1..=N_THRUSTERS).map(|k| format!("valve_{k}")));
-    c.extend(["gyro_p_rad_s", "gyro_q_rad_s", "gyro_r_rad_s", "att_phi_rad", "att_theta_rad", "att_psi_rad"].map(String::from));
+    c.extend(
+        ["gyro_p_rad_s", "gyro_q_rad_s", "gyro_r_rad_s", "att_phi_rad", "att_theta_rad", "att_psi_rad"]
+            .map(String::from),
+    );
     c.extend((1..=N_UNITS).map(|k| format!("wheel_speed_rad_s_{k}")));
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_angle_rad_{k}")));
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_rate_rad_s_{k}")));

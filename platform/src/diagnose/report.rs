@@ -22,8 +22,11 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
+/// One plotted line: label, colour, points.
+type Series<'a> = (&'a str, &'a str, Vec<(f64, f64)>);
+
 /// One line plot: series of (x, y) with a colour and a label.
-fn svg_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &str, Vec<(f64, f64)>)]) -> String {
+fn svg_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
     let (w, h, l, b) = (560.0, 240.0, 60.0, 36.0);
     let pts = series.iter().flat_map(|s| s.2.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -51,7 +54,12 @@ fn svg_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &str, Vec<
         "<svg xmlns='http://www.w3.org/2000/svg' width='{w}' height='{h}' class='plot'><text x='{l}' y='14' font-weight='bold'>{}</text>",
         esc(title)
     );
-    let _ = write!(s, "<rect x='{l}' y='20' width='{}' height='{}' fill='none' stroke='#999'/>", w - l - 10.0, h - b - 20.0);
+    let _ = write!(
+        s,
+        "<rect x='{l}' y='20' width='{}' height='{}' fill='none' stroke='#999'/>",
+        w - l - 10.0,
+        h - b - 20.0
+    );
     for (v, y) in [(y0, sy(y0)), (y1, sy(y1)), (0.5 * (y0 + y1), sy(0.5 * (y0 + y1)))] {
         let _ = write!(s, "<text x='{}' y='{}' font-size='10' text-anchor='end'>{v:.3e}</text>", l - 4.0, y + 3.0);
     }
@@ -61,15 +69,32 @@ fn svg_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &str, Vec<
     if y0 < 0.0 && y1 > 0.0 {
         let _ = write!(s, "<line x1='{l}' x2='{}' y1='{}' y2='{}' stroke='#ccc'/>", w - 10.0, sy(0.0), sy(0.0));
     }
-    let _ = write!(s, "<text x='{}' y='{}' font-size='11' text-anchor='middle'>{}</text>", l + (w - l) / 2.0, h - 6.0, esc(xlabel));
-    let _ = write!(s, "<text x='12' y='{}' font-size='11' transform='rotate(-90 12 {})' text-anchor='middle'>{}</text>", h / 2.0, h / 2.0, esc(ylabel));
+    let _ = write!(
+        s,
+        "<text x='{}' y='{}' font-size='11' text-anchor='middle'>{}</text>",
+        l + (w - l) / 2.0,
+        h - 6.0,
+        esc(xlabel)
+    );
+    let _ = write!(
+        s,
+        "<text x='12' y='{}' font-size='11' transform='rotate(-90 12 {})' text-anchor='middle'>{}</text>",
+        h / 2.0,
+        h / 2.0,
+        esc(ylabel)
+    );
     for (i, (label, colour, data)) in series.iter().enumerate() {
         let mut d = String::new();
         for p in data.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
             let _ = write!(d, "{:.1},{:.1} ", sx(p.0), sy(p.1));
         }
         let _ = write!(s, "<polyline fill='none' stroke='{colour}' stroke-width='1.2' points='{d}'/>");
-        let _ = write!(s, "<text x='{}' y='14' font-size='11' fill='{colour}'>{}</text>", w - 300.0 + 100.0 * i as f64, esc(label));
+        let _ = write!(
+            s,
+            "<text x='{}' y='14' font-size='11' fill='{colour}'>{}</text>",
+            w - 300.0 + 100.0 * i as f64,
+            esc(label)
+        );
     }
     s.push_str("</svg>");
     s
@@ -228,7 +253,11 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
     }
     h.push_str("</table><h2>Where: share of the unexplained error</h2>");
     for w in &d.where_ {
-        let _ = write!(h, "<h3>{} model (mean r² {:.3})</h3><table><tr><th>regime</th><th>channel</th><th>share</th><th>mean r²</th><th>occupancy</th></tr>", w.model, w.mean_r2);
+        let _ = write!(
+            h,
+            "<h3>{} model (mean r² {:.3})</h3><table><tr><th>regime</th><th>channel</th><th>share</th><th>mean r²</th><th>occupancy</th></tr>",
+            w.model, w.mean_r2
+        );
         for r in w.by_regime.iter().take(12) {
             let _ = write!(
                 h,
@@ -242,13 +271,27 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
         }
         h.push_str("</table><table><tr><th>worst windows</th><th>t0 [s]</th><th>share</th><th>mean r²</th><th>worst channel</th></tr>");
         for r in w.by_window.iter().take(5) {
-            let _ = write!(h, "<tr><td>{}</td><td>{:.1}</td><td>{:.1} %</td><td>{:.2}</td><td>{}</td></tr>", esc(&r.recording), r.t0_s, 100.0 * r.share, r.mean_r2, r.worst_channel);
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.1}</td><td>{:.1} %</td><td>{:.2}</td><td>{}</td></tr>",
+                esc(&r.recording),
+                r.t0_s,
+                100.0 * r.share,
+                r.mean_r2,
+                r.worst_channel
+            );
         }
         h.push_str("</table>");
     }
     h.push_str("<h2>Sensor consistency</h2><table><tr><th>check</th><th>flagged</th><th>note</th></tr>");
     for c in &d.consistency {
-        let _ = write!(h, "<tr><td>{}</td><td>{}</td><td>{}</td></tr>", c.check, if c.flagged { "yes" } else { "no" }, esc(&c.note));
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+            c.check,
+            if c.flagged { "yes" } else { "no" },
+            esc(&c.note)
+        );
     }
     h.push_str("</table>");
     // Measured vs reference vs augmented on the held-out windows the reference fits worst.
@@ -270,7 +313,8 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
         let w = ds.windows[wi];
         let log = &holdout[w.log];
         let info = CHANNELS[ch];
-        let meas: Vec<(f64, f64)> = (w.start + 1..=w.start + w.len).map(|k| (log.t_s[k], log.y[k][ch] * info.to_display)).collect();
+        let meas: Vec<(f64, f64)> =
+            (w.start + 1..=w.start + w.len).map(|k| (log.t_s[k], log.y[k][ch] * info.to_display)).collect();
         let mut series = vec![("measured", "#888", meas)];
         for (label, colour, p) in [("reference", "#c33", &rp), ("augmented", "#27c", &ap)] {
             let mut v = Vec::new();

@@ -68,6 +68,16 @@ pub struct SearchResult {
     pub simulations: usize,
 }
 
+/// The best passing candidate of a round so far.
+struct Best {
+    total: f64,
+    effects: Vec<(Effect, Vec<f64>)>,
+    train_stats: Stats,
+    hold: Vec<Stats>,
+    fit: FitResult,
+    index: usize,
+}
+
 /// `reference` with `effects` applied in order.
 pub fn build_model(reference: &ModelSpec, effects: &[(Effect, Vec<f64>)]) -> ModelSpec {
     let mut m = reference.clone();
@@ -162,7 +172,7 @@ pub fn search(
             screened.push((e, r));
         }
         screened.sort_by(|a, b| a.1.stats.cost().total_cmp(&b.1.stats.cost()));
-        let mut best: Option<(f64, Vec<(Effect, Vec<f64>)>, Stats, Vec<Stats>, FitResult, usize)> = None;
+        let mut best: Option<Best> = None;
         let mut round_scores = Vec::new();
         for (rank, (e, sr)) in screened.iter().enumerate() {
             let screened_imp = improvement(train_now.cost(), sr.stats.cost());
@@ -236,10 +246,16 @@ pub fn search(
                     cfg.accept.min_holdout_improvement
                 ));
             }
+            // A recording the effect does not touch at all (no thruster firing for thrust_error)
+            // neither counts for nor against it; every other one it must help.
+            let inactive = |v: f64| v.abs() < 1e-12;
             if let Some((i, v)) =
-                each.iter().enumerate().find(|(_, v)| **v < cfg.accept.min_each_holdout_improvement)
+                each.iter().enumerate().find(|(_, v)| !inactive(**v) && **v < cfg.accept.min_each_holdout_improvement)
             {
                 why.push(format!("does not help held-out recording {} ({v:.5})", i + 1));
+            }
+            if each.iter().all(|v| inactive(*v)) {
+                why.push("changes nothing on the held-out recordings".into());
             }
             for (a, p) in &effects {
                 if let Some(p) = pinned(*a, p, cfg) {
@@ -248,12 +264,19 @@ pub fn search(
                 }
             }
             score.verdict = why.join("; ");
-            if why.is_empty() && best.as_ref().is_none_or(|b| total > b.0) {
-                best = Some((total, effects, fr.stats.clone(), hold, fr, round_scores.len()));
+            if why.is_empty() && best.as_ref().is_none_or(|b| total > b.total) {
+                best = Some(Best {
+                    total,
+                    effects,
+                    train_stats: fr.stats.clone(),
+                    hold,
+                    fit: fr,
+                    index: round_scores.len(),
+                });
             }
             round_scores.push(score);
         }
-        let Some((total, effects, train_stats, hold, fr, idx)) = best else {
+        let Some(Best { total, effects, train_stats, hold, fit: fr, index: idx }) = best else {
             candidates.extend(round_scores);
             break;
         };

@@ -94,7 +94,9 @@ pub fn regime_flags(log: &Log, cfg: &RegimeConfig) -> Vec<[u8; N_CH]> {
                     wheel[u] |= 1 << 2;
                 }
                 let before = log.cmd[k.saturating_sub(lag)].gimbal_rate_rad_s[u];
-                if !c.gimbal_lock[u] && (c.gimbal_rate_rad_s[u] - before).abs() > cfg.gimbal_transient_deg_s * DEG_TO_RAD {
+                if !c.gimbal_lock[u]
+                    && (c.gimbal_rate_rad_s[u] - before).abs() > cfg.gimbal_transient_deg_s * DEG_TO_RAD
+                {
                     gimbal[u] |= 1 << 5;
                 }
             }

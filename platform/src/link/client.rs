@@ -155,6 +155,14 @@ impl Client {
                     Err(e) => self.error(format!("list_sessions: {e}")).await,
                 }
             }
+            ClientMessage::ListReports => {
+                let dir = self.hub.reports_dir.clone();
+                match tokio::task::spawn_blocking(move || super::reports::list(&dir)).await {
+                    Ok(Ok(list)) => self.send(ServerMessage::Reports { reports: list }).await,
+                    Ok(Err(e)) => self.error(format!("list_reports: {e}")).await,
+                    Err(e) => self.error(format!("list_reports: {e}")).await,
+                }
+            }
             ClientMessage::ReplayOpen { session } => {
                 let Some(path) = sessions::resolve(&self.hub.sessions_dir, &session) else {
                     self.error(format!("replay_open: no session named `{session}` (send list_sessions)")).await;

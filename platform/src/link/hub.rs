@@ -56,6 +56,8 @@ pub struct Hub {
     pub session_id: String,
     pub summary: PlatformSummary,
     pub sessions_dir: PathBuf,
+    /// Diagnosis reports (default: `reports` inside the sessions folder).
+    pub reports_dir: PathBuf,
     /// File name of the session being recorded now.
     pub live_session: String,
     pub telemetry: broadcast::Sender<Arc<Telemetry>>,
@@ -90,6 +92,7 @@ impl Hub {
             token,
             session_id,
             summary,
+            reports_dir: sessions_dir.join("reports"),
             sessions_dir,
             live_session,
             telemetry,

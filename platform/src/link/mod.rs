@@ -8,6 +8,7 @@ pub mod client;
 pub mod control_loop;
 pub mod hub;
 pub mod replay;
+pub mod reports;
 pub mod sessions;
 
 use crate::config::RigConfig;
@@ -85,6 +86,8 @@ pub struct ServeOptions {
     pub link: LinkConfig,
     pub bind: SocketAddr,
     pub sessions_dir: PathBuf,
+    /// Folder of diagnosis reports (`platform diagnose --report DIR/NAME`), served at `/reports`.
+    pub reports_dir: PathBuf,
     pub token_file: Option<PathBuf>,
     pub web_dir: Option<PathBuf>,
     pub initial: InitialState,
@@ -144,7 +147,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         gimbal_lock_angle_deg: opts.flight.modes.rw_lock_angle_deg,
         lamp_direction_inertial: opts.rig.sensors.environment.lamp_direction_inertial,
     };
-    let hub = Arc::new(hub::Hub::new(
+    let mut hub = hub::Hub::new(
         opts.link.clone(),
         token,
         id,
@@ -153,7 +156,9 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         live.clone(),
         tel_tx.clone(),
         cmd_tx,
-    ));
+    );
+    hub.reports_dir = opts.reports_dir.clone();
+    let hub = Arc::new(hub);
     let stop = Arc::new(AtomicBool::new(false));
     let loop_stop = stop.clone();
     let loop_tel = tel_tx.clone();
@@ -185,6 +190,8 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             .route("/ws", get(ws_handler))
             .route("/api/sessions", get(api_sessions))
             .route("/sessions/{name}", get(session_file))
+            .route("/api/reports", get(api_reports))
+            .route("/reports/{name}/{file}", get(report_file))
             .route("/", get(static_file_root))
             .route("/{*path}", get(static_file))
             .with_state(state);
@@ -254,6 +261,25 @@ async fn session_file(UrlPath(name): UrlPath<String>, State(s): State<AppState>)
             Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, format!("{name}: {e}")).into_response(),
         },
         None => (StatusCode::NOT_FOUND, format!("no session named `{name}` (see /api/sessions)")).into_response(),
+    }
+}
+
+async fn api_reports(State(s): State<AppState>) -> Response {
+    let dir = s.hub.reports_dir.clone();
+    match tokio::task::spawn_blocking(move || reports::list(&dir)).await {
+        Ok(Ok(list)) => axum::Json(list).into_response(),
+        Ok(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+async fn report_file(UrlPath((name, file)): UrlPath<(String, String)>, State(s): State<AppState>) -> Response {
+    match reports::resolve(&s.hub.reports_dir, &name, &file) {
+        Some(p) => match tokio::fs::read(&p).await {
+            Ok(b) => ([(header::CONTENT_TYPE, content_type(&p))], b).into_response(),
+            Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, format!("{name}/{file}: {e}")).into_response(),
+        },
+        None => (StatusCode::NOT_FOUND, format!("no report file `{name}/{file}` (see /api/reports)")).into_response(),
     }
 }
 

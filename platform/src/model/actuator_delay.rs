@@ -109,7 +109,8 @@ mod tests {
     fn a_step_arrives_after_the_delay_blended_over_one_period() {
         let d = Delay::new(0.0125, 0.005); // 2.5 periods
         let mut line = DelayLine::default();
-        let out: Vec<f64> = (0..6).map(|k| line.apply(&d, &torque(if k >= 1 { 1.0 } else { 0.0 })).wheel_torque_n_m[0]).collect();
+        let out: Vec<f64> =
+            (0..6).map(|k| line.apply(&d, &torque(if k >= 1 { 1.0 } else { 0.0 })).wheel_torque_n_m[0]).collect();
         println!("delayed step: {out:?}");
         assert_eq!(out, vec![0.0, 0.0, 0.0, 0.5, 1.0, 1.0]);
     }

@@ -1,0 +1,64 @@
+//! The diagnosis reports the platform serves (`platform diagnose --report`): listed with the
+//! effects each accepted, opened in a browser tab.
+
+use super::{GroundApp, style};
+use egui::{RichText, Ui};
+use shared::protocol::ClientMessage;
+
+/// The page's address: the report's server-relative `path` on the host of the WebSocket `ws_url`
+/// (`ws://h:p/ws` → `http://h:p/path`); without a link, the path itself.
+pub fn report_url(ws_url: Option<&str>, path: &str) -> String {
+    let Some(ws) = ws_url else { return path.to_string() };
+    let (scheme, rest) = if let Some(r) = ws.strip_prefix("wss://") {
+        ("https://", r)
+    } else if let Some(r) = ws.strip_prefix("ws://") {
+        ("http://", r)
+    } else {
+        return path.to_string();
+    };
+    let host = rest.split('/').next().unwrap_or(rest);
+    format!("{scheme}{host}{path}")
+}
+
+impl GroundApp {
+    pub(super) fn reports_panel(&mut self, ui: &mut Ui) {
+        let b = ui.button("List reports");
+        if self.track("reports_list", b).clicked() {
+            self.send(ClientMessage::ListReports);
+        }
+        if self.store.reports.is_empty() {
+            ui.label(RichText::new("no reports listed").color(style::DIM));
+            return;
+        }
+        let ws = self.link_url();
+        let rows: Vec<(String, String, String)> = self
+            .store
+            .reports
+            .iter()
+            .map(|r| {
+                let found =
+                    if r.accepted.is_empty() { "no effect accepted".to_string() } else { r.accepted.join(", ") };
+                (r.name.clone(), report_url(ws.as_deref(), &r.url), found)
+            })
+            .collect();
+        egui::ScrollArea::vertical().id_salt("reports").max_height(110.0).show(ui, |ui| {
+            for (name, url, found) in rows {
+                ui.horizontal(|ui| {
+                    let r = ui.hyperlink_to("Open", &url).on_hover_text(&url);
+                    self.track(&format!("report_open_{name}"), r);
+                    ui.label(RichText::new(format!("{name}: {found}")).small());
+                });
+            }
+        });
+    }
+}
+
+#[test]
+fn report_urls_follow_the_link_host() {
+    assert_eq!(
+        report_url(Some("ws://127.0.0.1:8080/ws"), "/reports/a/index.html"),
+        "http://127.0.0.1:8080/reports/a/index.html"
+    );
+    assert_eq!(report_url(Some("wss://rig.lab/ws"), "/reports/a/index.html"), "https://rig.lab/reports/a/index.html");
+    assert_eq!(report_url(None, "/reports/a/index.html"), "/reports/a/index.html");
+}
