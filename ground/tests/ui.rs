@@ -470,3 +470,27 @@ fn operators_send_a_heartbeat_every_half_second() {
     println!("operator, 10 s at 60 steps/s: {n} heartbeats (0.5 s period: 20, ±1 for the step grid)");
     assert!((19..=21).contains(&n), "{n}");
 }
+
+#[test]
+fn reports_panel_lists_diagnosis_reports_with_links() {
+    let mut app = fed_app(10);
+    app.apply(ServerMessage::Reports {
+        reports: vec![shared::protocol::ReportEntry {
+            name: "rig-a".into(),
+            url: "/reports/rig-a/index.html".into(),
+            accepted: vec!["coulomb_friction".into(), "gimbal_lag".into()],
+        }],
+    });
+    let mut h = harness(app);
+    h.run();
+    h.get_by_label("Diagnosis reports").click();
+    h.run();
+    h.get_by_label("List reports").click();
+    h.run();
+    println!("after List reports: last sent {:?}", last_sent(h.state()));
+    assert_eq!(last_sent(h.state()), Some(&ClientMessage::ListReports));
+    assert!(h.query_by_label("rig-a: coulomb_friction, gimbal_lag").is_some(), "the report's row");
+    let links = h.get_all_by_label("Open").count();
+    println!("report row shown with {links} Open link(s)");
+    assert_eq!(links, 1, "one Open link, for the report (no sessions listed)");
+}
