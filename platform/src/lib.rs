@@ -3,7 +3,7 @@
 pub mod batch;
 pub mod bench;
 pub mod config;
-pub mod diagnose;
+pub mod diagnosis;
 pub mod executive;
 pub mod experiment;
 pub mod fsw;

@@ -132,7 +132,7 @@ enum Command {
         seeds: Option<u64>,
         #[arg(long)]
         nulls: Option<u64>,
-        /// Comma-separated library names (default: all).
+        /// Comma-separated library names (default: all; "" for none: only null runs and sets).
         #[arg(long)]
         effects: Option<String>,
         #[arg(long)]
@@ -289,13 +289,13 @@ fn run(cli: Cli) -> Result<()> {
             })
         }
         Command::Export { session, csv: _, diagnosis_csv: Some(out) } => {
-            platform::diagnose::cli::export_csv(&session, &out)
+            platform::diagnosis::cli::export_csv(&session, &out)
         }
         Command::Export { session, csv: None, diagnosis_csv: None } => {
             bail!("export {}: give --csv DIR or --diagnosis-csv FILE", session.display())
         }
         Command::Diagnose { recordings, holdout, model, config, report, json, quiet } => {
-            platform::diagnose::cli::diagnose(platform::diagnose::cli::DiagnoseArgs {
+            platform::diagnosis::cli::diagnose(platform::diagnosis::cli::DiagnoseArgs {
                 recordings,
                 holdout,
                 model,
@@ -306,7 +306,7 @@ fn run(cli: Cli) -> Result<()> {
             })
         }
         Command::GapBench { seeds, nulls, effects, no_pairs, train_s, holdout_s, json, config, speed, dump } => {
-            platform::diagnose::cli::gap_bench(platform::diagnose::cli::GapBenchArgs {
+            platform::diagnosis::cli::gap_bench(platform::diagnosis::cli::GapBenchArgs {
                 seeds,
                 nulls,
                 effects,

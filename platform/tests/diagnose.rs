@@ -1,9 +1,9 @@
 //! The sim-to-real diagnosis: the reduced gap-bench (blind identification on the simulated rig),
 //! and `platform diagnose` as a user runs it on recorded sessions and CSV logs, with its errors.
 
-use platform::diagnose::config::DiagnosisConfig;
-use platform::diagnose::gap_bench::{GapBenchConfig, Withheld, run_case};
-use platform::diagnose::library::Effect;
+use platform::diagnosis::config::DiagnosisConfig;
+use platform::diagnosis::gap_bench::{GapBenchConfig, Withheld, run_case};
+use platform::diagnosis::library::Effect;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,7 +22,7 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
         Withheld::One(Effect::CmOffset),
         Withheld::One(Effect::GyroScale),
         Withheld::Null,
-        Withheld::Pair(Effect::CoulombFriction, Effect::GimbalLag),
+        Withheld::Many(vec![Effect::CoulombFriction, Effect::GimbalLag]),
     ];
     for w in &cases {
         let r = run_case(w, 3, &bench, &cfg, train_s, hold_s, None).expect("gap-bench case");
@@ -58,7 +58,7 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
                     ));
                 }
             }
-            Withheld::Pair(..) => {
+            Withheld::Many(..) => {
                 if !r.all_found {
                     failures.push(format!("pair {}: found {:?}", r.withheld, r.found));
                 }
@@ -156,6 +156,10 @@ fn diagnose_cli_finds_coulomb_friction_in_recorded_sessions() {
     }
     let t0 = v["accepted"][0]["parameters"]["coulomb_nm_1"].as_f64().unwrap_or(f64::NAN);
     println!("coulomb_nm_1 = {t0:.4e} (Table 3: 6.67e-3)");
+    let checks = v["consistency"].as_array().cloned().unwrap_or_default();
+    println!("sensor checks: {}", serde_json::to_string(&checks).unwrap_or_default());
+    assert_eq!(checks.len(), 3, "gyro vs attitude, magnetometer norm, sun vs attitude");
+    assert!(checks.iter().all(|c| c["flagged"] == false), "nothing is wrong with the sensors");
     let html = std::fs::read_to_string(reports.join("rig-a/index.html")).expect("report");
     assert!(html.contains("<svg") && html.contains("coulomb_friction"));
 
@@ -212,7 +216,7 @@ fn diagnose_cli_finds_coulomb_friction_in_recorded_sessions() {
 #[test]
 fn diagnose_refuses_bad_logs_with_what_and_where() {
     let dir = tmp("bad");
-    let cols = platform::diagnose::log::csv_required_columns();
+    let cols = platform::diagnosis::log::csv_required_columns();
     let row = |t: f64| {
         let mut v = vec![format!("{t}")];
         v.extend(std::iter::repeat_n("0".to_string(), cols.len() - 1));
@@ -251,4 +255,30 @@ fn diagnose_refuses_bad_logs_with_what_and_where() {
     assert!(!o.status.success() && err.contains("too short"));
     let o = bin().arg("diagnose").arg("a.txt").arg("--holdout").arg(&ok).output().expect("diagnose");
     assert!(String::from_utf8_lossy(&o.stderr).contains("must be a session (.mcap) or a CSV log (.csv"));
+}
+
+/// The dynamics-free sensor check finds a gyro bias from the DMU attitude alone, and flags
+/// nothing on the nominal rig.
+#[test]
+fn gyro_vs_attitude_check_finds_a_bias_without_dynamics() {
+    use platform::diagnosis::consistency::gyro_vs_attitude;
+    let cfg = DiagnosisConfig::default_config();
+    let flight = platform::fsw::config::FlightConfig::default_flight();
+    let nominal = platform::config::RigConfig::default_rig();
+    let mut biased = nominal.clone();
+    let truth = [8.7e-4, -5.2e-4, 7.0e-4];
+    Effect::GyroBias.inject(&truth, &mut biased);
+    for (rig, flagged) in [(&nominal, false), (&biased, true)] {
+        let log = platform::diagnosis::gap_bench::record(rig, &flight, 5, 6, 80.0, "c").expect("record");
+        let c = gyro_vs_attitude(&[log], &cfg.consistency);
+        println!("{}: flagged {} — {}", c.check, c.flagged, c.note);
+        assert_eq!(c.flagged, flagged);
+        if flagged {
+            for (i, a) in ["x", "y", "z"].iter().enumerate() {
+                let b = c.values[&format!("bias_rad_s_{a}")];
+                println!("  bias {a}: {b:.3e} rad/s (true {:.3e})", truth[i]);
+                assert!((b - truth[i]).abs() < 0.2 * truth[i].abs(), "bias {a} {b} vs {}", truth[i]);
+            }
+        }
+    }
 }

@@ -140,6 +140,8 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     let train_s = a.train_s.unwrap_or(bench.train_duration_s);
     let holdout_s = a.holdout_s.unwrap_or(bench.holdout_duration_s);
     let effects: Vec<Effect> = match &a.effects {
+        // `--effects ""`: no single effects (only null runs, pairs and triples).
+        Some(list) if list.trim().is_empty() => Vec::new(),
         Some(list) => list
             .split(',')
             .map(|n| Effect::from_name(n.trim()).ok_or_else(|| anyhow!("--effects: no library effect `{}`", n.trim())))
@@ -152,9 +154,10 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     }
     cases.extend((1..=nulls).map(|s| (Withheld::Null, 100 + s)));
     if !a.no_pairs {
-        for p in &bench.pairs {
-            let (Some(x), Some(y)) = (Effect::from_name(&p[0]), Effect::from_name(&p[1])) else { continue };
-            cases.extend((1..=seeds).map(|s| (Withheld::Pair(x, y), 200 + s)));
+        let sets = bench.pairs.iter().map(|p| p.to_vec()).chain(bench.triples.iter().map(|t| t.to_vec()));
+        for (i, set) in sets.enumerate() {
+            let effects: Vec<Effect> = set.iter().filter_map(|n| Effect::from_name(n)).collect();
+            cases.extend((1..=seeds).map(|s| (Withheld::Many(effects.clone()), 200 + 10 * i as u64 + s)));
         }
     }
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
@@ -194,7 +197,9 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     let rows: Vec<_> = labels.iter().map(|l| gap_bench::summarise(l, &runs)).collect();
     let nulls: Vec<RunResult> = runs.iter().filter(|r| r.withheld == "null").cloned().collect();
     println!(
-        "gap-bench: {train_s} s training, {} x {holdout_s} s held out, {} seeds, Table 1 sensor noise",
+        "gap-bench: {train_s} s training, {} x {holdout_s} s held out, {} seeds, Table 1 sensor noise \
+         (top-1/all: first accepted = withheld, or all of a set found; param err: median ||est - true|| / ||true||; \
+         <=10 %: runs within 10 %; gap closed: median held-out (C_ref - C_aug) / (C_ref - C_true))",
         bench.holdout_recordings, seeds
     );
     print!("{}", gap_bench::table(&rows, &nulls));

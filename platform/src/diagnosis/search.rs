@@ -297,9 +297,12 @@ pub fn search(
             training_improvement: improvement(train_now.cost(), train_stats.cost()),
             round,
         });
-        // Earlier effects were refitted jointly: update their reported parameters.
+        // Earlier effects were refitted jointly: update their reported parameters and intervals.
+        let mut at = 0;
         for (r, (a, pa)) in report.iter_mut().zip(&effects) {
             r.parameters = named(*a, pa);
+            r.interval = a.param_names().into_iter().zip(fr.interval[at..at + pa.len()].iter().copied()).collect();
+            at += pa.len();
         }
         accepted = effects;
         train_now = train_stats;

@@ -144,11 +144,12 @@ pub fn diagnose(
             }
         })
         .collect();
-    let rig = crate::config::RigConfig::default_rig();
+    let rig = &reference.rig;
     let all: Vec<Log> = train.iter().chain(holdout).cloned().collect();
-    let mut consistency = vec![consistency::gyro_vs_attitude(&all)];
-    consistency.extend(consistency::magnetometer_norm(&all, &rig));
-    consistency.extend(consistency::sun_vs_attitude(&all, &rig));
+    let cc = &cfg.consistency;
+    let mut consistency = vec![consistency::gyro_vs_attitude(&all, cc)];
+    consistency.extend(consistency::magnetometer_norm(&all, rig, cc));
+    consistency.extend(consistency::sun_vs_attitude(&all, rig, cc));
     let a = &cfg.accept;
     let thresholds = BTreeMap::from([
         ("min_holdout_improvement".to_string(), a.min_holdout_improvement),

@@ -55,6 +55,19 @@ pub struct RegimeConfig {
     pub large_tilt_deg: f64,
     pub fast_rotation_deg_s: f64,
     pub gimbal_transient_deg_s: f64,
+    pub gimbal_transient_window_s: f64,
+    pub wheel_speed_smoothing_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConsistencyConfig {
+    pub gyro_span_s: f64,
+    pub attitude_average_half_width_s: f64,
+    pub gyro_bias_floor_rad_s: f64,
+    pub gyro_scale_floor: f64,
+    pub magnetometer_norm_tolerance: f64,
+    pub sun_offset_floor_rad: f64,
 }
 
 /// One parameter kind's range, scale and starting value.
@@ -135,6 +148,7 @@ pub struct DiagnosisConfig {
     pub fit: FitConfig,
     pub accept: AcceptConfig,
     pub regimes: RegimeConfig,
+    pub consistency: ConsistencyConfig,
     pub library: LibraryConfig,
 }
 
@@ -206,6 +220,14 @@ impl DiagnosisConfig {
             ("regimes.large_tilt_deg", r.large_tilt_deg),
             ("regimes.fast_rotation_deg_s", r.fast_rotation_deg_s),
             ("regimes.gimbal_transient_deg_s", r.gimbal_transient_deg_s),
+            ("regimes.gimbal_transient_window_s", r.gimbal_transient_window_s),
+            ("regimes.wheel_speed_smoothing_s", r.wheel_speed_smoothing_s),
+            ("consistency.gyro_span_s", self.consistency.gyro_span_s),
+            ("consistency.attitude_average_half_width_s", self.consistency.attitude_average_half_width_s),
+            ("consistency.gyro_bias_floor_rad_s", self.consistency.gyro_bias_floor_rad_s),
+            ("consistency.gyro_scale_floor", self.consistency.gyro_scale_floor),
+            ("consistency.magnetometer_norm_tolerance", self.consistency.magnetometer_norm_tolerance),
+            ("consistency.sun_offset_floor_rad", self.consistency.sun_offset_floor_rad),
         ] {
             pos(k, v)?;
         }

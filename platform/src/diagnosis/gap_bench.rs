@@ -37,6 +37,7 @@ pub struct GapBenchConfig {
     pub seeds: u64,
     pub null_runs: u64,
     pub pairs: Vec<[String; 2]>,
+    pub triples: Vec<[String; 3]>,
     pub truth: BTreeMap<String, Vec<f64>>,
 }
 
@@ -64,7 +65,7 @@ impl GapBenchConfig {
         for k in c.truth.keys() {
             Effect::from_name(k).ok_or_else(|| anyhow!("truth.{k}: no such effect"))?;
         }
-        for p in &c.pairs {
+        for p in c.pairs.iter().map(|p| p.as_slice()).chain(c.triples.iter().map(|t| t.as_slice())) {
             for n in p {
                 Effect::from_name(n).ok_or_else(|| anyhow!("pairs: no such effect `{n}`"))?;
             }
@@ -165,7 +166,8 @@ pub fn record(
 pub enum Withheld {
     Null,
     One(Effect),
-    Pair(Effect, Effect),
+    /// Two or three effects withheld together.
+    Many(Vec<Effect>),
 }
 
 impl Withheld {
@@ -173,14 +175,14 @@ impl Withheld {
         match self {
             Withheld::Null => vec![],
             Withheld::One(e) => vec![*e],
-            Withheld::Pair(a, b) => vec![*a, *b],
+            Withheld::Many(v) => v.clone(),
         }
     }
     pub fn label(&self) -> String {
         match self {
             Withheld::Null => "null".into(),
             Withheld::One(e) => e.name().into(),
-            Withheld::Pair(a, b) => format!("{}+{}", a.name(), b.name()),
+            Withheld::Many(v) => v.iter().map(|e| e.name()).collect::<Vec<_>>().join("+"),
         }
     }
 }
@@ -194,7 +196,7 @@ pub struct RunResult {
     pub found: Vec<String>,
     /// The first accepted effect is the withheld one (single effects).
     pub top1_hit: bool,
-    /// Every withheld effect was accepted (pairs).
+    /// Every withheld effect was accepted (pairs, triples).
     pub all_found: bool,
     /// Per withheld effect found: ‖θ̂ − θ‖ / ‖θ‖.
     pub parameter_error: BTreeMap<String, f64>,
@@ -289,6 +291,8 @@ pub struct EffectRow {
     pub runs: usize,
     pub top1_hit_rate: f64,
     pub median_parameter_error: f64,
+    /// Fraction of the runs' found effects whose parameters are within 10 % of the truth.
+    pub parameters_within_10_percent: f64,
     pub median_holdout_gap_closed: f64,
     pub median_diagnose_s: f64,
 }
@@ -311,6 +315,10 @@ pub fn summarise(label: &str, runs: &[RunResult]) -> EffectRow {
         runs: mine.len(),
         top1_hit_rate: mine.iter().filter(|r| r.top1_hit || (label.contains('+') && r.all_found)).count() as f64 / n,
         median_parameter_error: median(mine.iter().flat_map(|r| r.parameter_error.values().copied()).collect()),
+        parameters_within_10_percent: {
+            let errs: Vec<f64> = mine.iter().flat_map(|r| r.parameter_error.values().copied()).collect();
+            errs.iter().filter(|e| **e <= 0.10).count() as f64 / errs.len().max(1) as f64
+        },
         median_holdout_gap_closed: median(mine.iter().map(|r| r.holdout_gap_closed).collect()),
         median_diagnose_s: median(mine.iter().map(|r| r.diagnose_s).collect()),
     }
@@ -319,16 +327,17 @@ pub fn summarise(label: &str, runs: &[RunResult]) -> EffectRow {
 /// The printed table.
 pub fn table(rows: &[EffectRow], nulls: &[RunResult]) -> String {
     let mut s = format!(
-        "{:<40} {:>5} {:>9} {:>11} {:>11} {:>9}\n",
-        "withheld", "runs", "top-1/all", "param err", "gap closed", "diag [s]"
+        "{:<40} {:>5} {:>9} {:>11} {:>9} {:>11} {:>9}\n",
+        "withheld", "runs", "top-1/all", "param err", "<=10 %", "gap closed", "diag [s]"
     );
     for r in rows {
         s += &format!(
-            "{:<40} {:>5} {:>8.0}% {:>10.1}% {:>10.1}% {:>9.1}\n",
+            "{:<40} {:>5} {:>8.0}% {:>10.1}% {:>8.0}% {:>10.1}% {:>9.1}\n",
             r.effect,
             r.runs,
             100.0 * r.top1_hit_rate,
             100.0 * r.median_parameter_error,
+            100.0 * r.parameters_within_10_percent,
             100.0 * r.median_holdout_gap_closed,
             r.median_diagnose_s
         );

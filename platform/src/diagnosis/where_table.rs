@@ -70,9 +70,9 @@ pub struct WhereTable {
 /// The regimes each sample of `log` is in, per channel (a bit per regime).
 pub fn regime_flags(log: &Log, cfg: &RegimeConfig) -> Vec<[u8; N_CH]> {
     let near = cfg.wheel_near_zero_rpm * RPM_TO_RAD_S;
-    let lag = (0.5 / log.dt_s).round() as usize;
-    // Wheel speeds smoothed over ±50 ms so the tachometer's noise does not decide the regime.
-    let h = (0.05 / log.dt_s).round() as usize;
+    let lag = (cfg.gimbal_transient_window_s / log.dt_s).round() as usize;
+    // Wheel speeds smoothed so the tachometer's noise does not decide the regime.
+    let h = (cfg.wheel_speed_smoothing_s / log.dt_s).round() as usize;
     let smooth = |k: usize, u: usize| {
         let (a, b) = (k.saturating_sub(h), (k + h).min(log.len() - 1));
         (a..=b).map(|i| log.y[i][WHEEL + u]).sum::<f64>() / (b - a + 1) as f64

@@ -1,7 +1,8 @@
 //! Sensor-consistency checks that need no dynamics: effects that live in the sensors show as
 //! disagreement between sensors that see the same thing.
 //!
-//! - gyro vs differentiated attitude: over 1-s spans the rotation the DMU's attitude went through
+//! - gyro vs differentiated attitude: over spans of a few seconds the rotation the DMU's attitude
+//!   (averaged over ±0.1 s at each end) went through
 //!   against the integrated gyro, per body axis: `Δθ_att = (1 − k)·∫g − b·T` fitted by least
 //!   squares gives a bias `b` and a scale error `k` with standard errors;
 //! - magnetometer norm: `|B|` should be the lab field's at every attitude; its mean error and its
@@ -9,6 +10,7 @@
 //! - sun sensor vs attitude: the angles the lamp should be seen at from the attitude estimate
 //!   against the measured ones (bias per axis).
 
+use super::config::ConsistencyConfig;
 use super::log::{ATT, GYRO, Log};
 use crate::config::RigConfig;
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -26,23 +28,37 @@ pub struct ConsistencyCheck {
     pub note: String,
 }
 
-fn q_of(log: &Log, k: usize) -> UnitQuaternion<f64> {
+fn q_of(log: &Log, k: usize) -> Quaternion<f64> {
     let y = &log.y[k];
-    UnitQuaternion::from_quaternion(quat_from_euler(&Euler321 { phi: y[ATT], theta: y[ATT + 1], psi: y[ATT + 2] }))
+    quat_from_euler(&Euler321 { phi: y[ATT], theta: y[ATT + 1], psi: y[ATT + 2] })
+}
+
+/// The DMU attitude averaged over ±`h` samples around `k` (its 0.1° noise averaged down).
+fn q_avg(log: &Log, k: usize, h: usize) -> UnitQuaternion<f64> {
+    let q0 = q_of(log, k);
+    let (a, b) = (k.saturating_sub(h), (k + h).min(log.len() - 1));
+    let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
+    for i in a..=b {
+        let q = q_of(log, i);
+        sum += if q.dot(&q0) < 0.0 { -q } else { q };
+    }
+    UnitQuaternion::from_quaternion(sum)
 }
 
 /// Gyro against the DMU attitude, per axis.
-pub fn gyro_vs_attitude(logs: &[Log]) -> ConsistencyCheck {
+pub fn gyro_vs_attitude(logs: &[Log], cfg: &ConsistencyConfig) -> ConsistencyCheck {
     // Normal equations per axis for unknowns (a, b) in Δθ = a ∫g + b T, with a = 1 − k, b = −bias.
     let mut ata = [Matrix2::<f64>::zeros(); 3];
     let mut aty = [Vector2::<f64>::zeros(); 3];
     let mut yy = [0.0; 3];
     let mut n = 0usize;
     for log in logs {
-        let span = (1.0 / log.dt_s).round() as usize;
-        let mut k = 0;
-        while k + span < log.len() {
-            let dq = q_of(log, k).inverse() * q_of(log, k + span);
+        let span = (cfg.gyro_span_s / log.dt_s).round().max(1.0) as usize;
+        let h = (cfg.attitude_average_half_width_s / log.dt_s).round() as usize;
+        let mut k = h;
+        while k + span + h < log.len() {
+            // Body-frame rotation from k to k + span: q̇ = ½ q ⊗ ω, so δq = q_k⁻¹ ⊗ q_{k+n}.
+            let dq = q_avg(log, k, h).inverse() * q_avg(log, k + span, h);
             let d = dq.scaled_axis();
             let mut ig = Vector3::zeros();
             for i in k..k + span {
@@ -73,11 +89,11 @@ pub fn gyro_vs_attitude(logs: &[Log]) -> ConsistencyCheck {
         values.insert(format!("bias_1sigma_rad_s_{axis}"), se_bias);
         values.insert(format!("scale_error_{axis}"), scale);
         values.insert(format!("scale_error_1sigma_{axis}"), se_scale);
-        if bias.abs() > 3.0 * se_bias && bias.abs() > 2e-4 {
+        if bias.abs() > 3.0 * se_bias && bias.abs() > cfg.gyro_bias_floor_rad_s {
             flagged = true;
             notes.push(format!("gyro {axis} bias {:.4} deg/s", bias.to_degrees()));
         }
-        if scale.abs() > 3.0 * se_scale && scale.abs() > 0.01 {
+        if scale.abs() > 3.0 * se_scale && scale.abs() > cfg.gyro_scale_floor {
             flagged = true;
             notes.push(format!("gyro {axis} scale error {:.2} %", 100.0 * scale));
         }
@@ -92,7 +108,7 @@ pub fn gyro_vs_attitude(logs: &[Log]) -> ConsistencyCheck {
 }
 
 /// `|B|` against the lab field of `rig`.
-pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck> {
+pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig, cfg: &ConsistencyConfig) -> Option<ConsistencyCheck> {
     let b0 = Vector3::from(rig.sensors.environment.magnetic_field_inertial_t).norm();
     let norms: Vec<f64> =
         logs.iter().filter_map(|l| l.mag_t.as_ref()).flatten().map(|m| Vector3::from(*m).norm()).collect();
@@ -107,7 +123,7 @@ pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyChe
     values.insert("mean_norm_t".into(), mean);
     values.insert("norm_spread_t".into(), sd);
     values.insert("relative_error".into(), rel);
-    let flagged = rel.abs() > 0.03;
+    let flagged = rel.abs() > cfg.magnetometer_norm_tolerance;
     Some(ConsistencyCheck {
         check: "magnetometer_norm".into(),
         values,
@@ -117,7 +133,7 @@ pub fn magnetometer_norm(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyChe
 }
 
 /// Measured sun angles against those the attitude estimate implies.
-pub fn sun_vs_attitude(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck> {
+pub fn sun_vs_attitude(logs: &[Log], rig: &RigConfig, cfg: &ConsistencyConfig) -> Option<ConsistencyCheck> {
     let s = &rig.sensors.sun_sensor;
     let lamp = Vector3::from(rig.sensors.environment.lamp_direction_inertial).normalize();
     let bore = Vector3::from(s.boresight_body).normalize();
@@ -148,7 +164,7 @@ pub fn sun_vs_attitude(logs: &[Log], rig: &RigConfig) -> Option<ConsistencyCheck
     values.insert("bias_rad_1".into(), b1);
     values.insert("bias_rad_2".into(), b2);
     values.insert("samples".into(), n as f64);
-    let flagged = b1.abs().max(b2.abs()) > 0.2f64.to_radians();
+    let flagged = b1.abs().max(b2.abs()) > cfg.sun_offset_floor_rad;
     Some(ConsistencyCheck {
         check: "sun_vs_attitude".into(),
         values,
