@@ -154,6 +154,9 @@ enum Command {
         /// Write each run's diagnosis (JSON) into this folder.
         #[arg(long)]
         dump: Option<PathBuf>,
+        /// Number the seeds from here (fresh recordings, e.g. to re-check a calibration).
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
     },
     /// Re-run the flight software on a session's recorded raw inputs and commands (the replay
     /// driver) and compare its outputs with the recorded ones.
@@ -305,20 +308,31 @@ fn run(cli: Cli) -> Result<()> {
                 quiet,
             })
         }
-        Command::GapBench { seeds, nulls, effects, no_pairs, train_s, holdout_s, json, config, speed, dump } => {
-            platform::diagnosis::cli::gap_bench(platform::diagnosis::cli::GapBenchArgs {
-                seeds,
-                nulls,
-                effects,
-                no_pairs,
-                train_s,
-                holdout_s,
-                json,
-                config,
-                speed,
-                dump,
-            })
-        }
+        Command::GapBench {
+            seeds,
+            nulls,
+            effects,
+            no_pairs,
+            train_s,
+            holdout_s,
+            json,
+            config,
+            speed,
+            dump,
+            first_seed,
+        } => platform::diagnosis::cli::gap_bench(platform::diagnosis::cli::GapBenchArgs {
+            seeds,
+            nulls,
+            effects,
+            no_pairs,
+            train_s,
+            holdout_s,
+            json,
+            config,
+            speed,
+            dump,
+            first_seed,
+        }),
         Command::Export { session, csv: Some(csv), diagnosis_csv: None } => {
             let s = platform::session::Session::open(&session)?;
             let files = platform::session::export_csv(&s, &csv)?;

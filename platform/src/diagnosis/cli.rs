@@ -124,6 +124,8 @@ pub struct GapBenchArgs {
     pub speed: bool,
     /// Write each run's diagnosis JSON into this folder.
     pub dump: Option<PathBuf>,
+    /// Seeds run from this one (fresh recordings for re-checking a calibration).
+    pub first_seed: u64,
 }
 
 pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
@@ -150,14 +152,17 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     };
     let mut cases: Vec<(Withheld, u64)> = Vec::new();
     for e in &effects {
-        cases.extend((1..=seeds).map(|s| (Withheld::One(*e), s)));
+        cases.extend((a.first_seed..a.first_seed + seeds).map(|s| (Withheld::One(*e), s)));
     }
-    cases.extend((1..=nulls).map(|s| (Withheld::Null, 100 + s)));
+    cases.extend((a.first_seed..a.first_seed + nulls).map(|s| (Withheld::Null, 100_000 + s)));
     if !a.no_pairs {
         let sets = bench.pairs.iter().map(|p| p.to_vec()).chain(bench.triples.iter().map(|t| t.to_vec()));
         for (i, set) in sets.enumerate() {
             let effects: Vec<Effect> = set.iter().filter_map(|n| Effect::from_name(n)).collect();
-            cases.extend((1..=seeds).map(|s| (Withheld::Many(effects.clone()), 200 + 10 * i as u64 + s)));
+            cases.extend(
+                (a.first_seed..a.first_seed + seeds)
+                    .map(|s| (Withheld::Many(effects.clone()), 200_000 * (i as u64 + 1) + s)),
+            );
         }
     }
     let bar = indicatif::ProgressBar::new(cases.len() as u64);

@@ -36,6 +36,7 @@ pub struct FitConfig {
     pub tolerance: f64,
     pub lambda0: f64,
     pub screen_top: usize,
+    pub interval_inflation: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -200,6 +201,7 @@ impl DiagnosisConfig {
         pos("fit.fd_step_fraction", f.fd_step_fraction)?;
         pos("fit.tolerance", f.tolerance)?;
         pos("fit.lambda0", f.lambda0)?;
+        pos("fit.interval_inflation", f.interval_inflation)?;
         if f.max_iterations == 0 || f.screen_top == 0 {
             bail!("fit.max_iterations and fit.screen_top must be at least 1");
         }

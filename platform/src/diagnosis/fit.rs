@@ -5,7 +5,9 @@
 //! Parameters are fitted in normalised units `u = θ / scale`. The covariance `σ̂² (JᵀJ)⁻¹` is
 //! inflated by `N / N_eff` with `N_eff = N (1 − ρ)/(1 + ρ)` (ρ the residuals' lag-1
 //! autocorrelation): a simulation's output error is correlated in time, and without it the
-//! interval would be far too narrow.
+//! interval would be far too narrow. Even so the estimate errors of the gap-bench were up to 4×
+//! the half-widths (window start states are estimates, the noise is not white), so the intervals
+//! are widened by `fit.interval_inflation`, calibrated there.
 
 use super::config::FitConfig;
 use super::evaluate::{Dataset, Linearization, Prepared, Stats};
@@ -102,7 +104,7 @@ impl Problem<'_> {
                 break;
             }
         }
-        let interval = intervals(&lin, &theta, &self.scale);
+        let interval = intervals(&lin, &theta, &self.scale, cfg.interval_inflation);
         Ok(FitResult { params: theta, interval, stats: lin.stats, iterations, simulations: sims })
     }
 }
@@ -119,8 +121,9 @@ fn lm_step(lin: &Linearization, lambda: f64) -> Option<DVector<f64>> {
     d.iter().all(|v| v.is_finite()).then_some(d)
 }
 
-/// 95 % intervals from the linearisation at the optimum.
-fn intervals(lin: &Linearization, theta: &[f64], scale: &[f64]) -> Vec<[f64; 2]> {
+/// 95 % intervals from the linearisation at the optimum, widened by `widen` (calibrated on the
+/// gap-bench, where the truth is known).
+fn intervals(lin: &Linearization, theta: &[f64], scale: &[f64], widen: f64) -> Vec<[f64; 2]> {
     let p = theta.len();
     let n = (lin.stats.samples * super::log::N_CH) as f64;
     let rho = lin.rho();
@@ -130,7 +133,7 @@ fn intervals(lin: &Linearization, theta: &[f64], scale: &[f64]) -> Vec<[f64; 2]>
     (0..p)
         .map(|i| {
             let sd = (cov[(i, i)].abs() * s2 * inflation).sqrt() * scale[i];
-            let h = 1.96 * if sd.is_finite() { sd } else { f64::INFINITY };
+            let h = 1.96 * widen * if sd.is_finite() { sd } else { f64::INFINITY };
             [theta[i] - h, theta[i] + h]
         })
         .collect()
