@@ -7,7 +7,6 @@ use super::Outcome;
 use super::config::DiagnosisConfig;
 use super::evaluate::{Dataset, Prepared};
 use super::log::{ATT, CHANNELS, GAMMA_DOT, GYRO, Log, N_CH, WHEEL};
-use crate::model::cluster::N_UNITS;
 use anyhow::{Context, Result, anyhow};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -349,7 +348,6 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
         h.push_str(&svg_plot(m.title, m.xlabel, unit, &series));
         h.push_str("</div>");
     }
-    let _ = N_UNITS;
     h.push_str("</body></html>");
     let path = dir.join("index.html");
     std::fs::write(&path, h).with_context(|| format!("{}: cannot write", path.display()))
