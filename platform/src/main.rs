@@ -102,62 +102,10 @@ enum Command {
     },
     /// Sim-to-real gap diagnosis: where the reference model and the recordings disagree, which
     /// library effect explains it, fitted on the training recordings and scored on held-out ones.
-    Diagnose {
-        /// Training recordings: sessions (.mcap) or CSV logs (.csv, docs/diagnosis.md).
-        #[arg(required = true)]
-        recordings: Vec<PathBuf>,
-        /// Held-out recordings (different command series), same formats.
-        #[arg(long, num_args = 1.., required = true)]
-        holdout: Vec<PathBuf>,
-        /// Reference model: a rig configuration TOML (default: assets/iacs.toml, the nominal rig).
-        #[arg(long)]
-        model: Option<PathBuf>,
-        /// Diagnosis settings (default: assets/diagnosis.toml).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Write an HTML report with plots into this folder.
-        #[arg(long)]
-        report: Option<PathBuf>,
-        /// Write the machine-readable result here.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Diagnose(platform::diagnosis::cli::DiagnoseArgs),
     /// Proves the diagnosis blind: each library effect withheld from the reference model while
     /// the simulated rig has it, over several seeds; null runs; pairs. Prints one table.
-    GapBench {
-        #[arg(long)]
-        seeds: Option<u64>,
-        #[arg(long)]
-        nulls: Option<u64>,
-        /// Comma-separated library names (default: all; "" for none: only null runs and sets).
-        #[arg(long)]
-        effects: Option<String>,
-        #[arg(long)]
-        no_pairs: bool,
-        /// Training recording length [s] (default: assets/gap_bench.toml).
-        #[arg(long)]
-        train_s: Option<f64>,
-        /// Held-out recording length [s].
-        #[arg(long)]
-        holdout_s: Option<f64>,
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Diagnosis settings (default: assets/diagnosis.toml).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Instead: time the diagnosis of a 10-minute session.
-        #[arg(long)]
-        speed: bool,
-        /// Write each run's diagnosis (JSON) into this folder.
-        #[arg(long)]
-        dump: Option<PathBuf>,
-        /// Number the seeds from here (fresh recordings, e.g. to re-check a calibration).
-        #[arg(long, default_value_t = 1)]
-        first_seed: u64,
-    },
+    GapBench(platform::diagnosis::cli::GapBenchArgs),
     /// Re-run the flight software on a session's recorded raw inputs and commands (the replay
     /// driver) and compare its outputs with the recorded ones.
     Replay {
@@ -297,42 +245,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Export { session, csv: None, diagnosis_csv: None } => {
             bail!("export {}: give --csv DIR or --diagnosis-csv FILE", session.display())
         }
-        Command::Diagnose { recordings, holdout, model, config, report, json, quiet } => {
-            platform::diagnosis::cli::diagnose(platform::diagnosis::cli::DiagnoseArgs {
-                recordings,
-                holdout,
-                model,
-                config,
-                report,
-                json,
-                quiet,
-            })
-        }
-        Command::GapBench {
-            seeds,
-            nulls,
-            effects,
-            no_pairs,
-            train_s,
-            holdout_s,
-            json,
-            config,
-            speed,
-            dump,
-            first_seed,
-        } => platform::diagnosis::cli::gap_bench(platform::diagnosis::cli::GapBenchArgs {
-            seeds,
-            nulls,
-            effects,
-            no_pairs,
-            train_s,
-            holdout_s,
-            json,
-            config,
-            speed,
-            dump,
-            first_seed,
-        }),
+        Command::Diagnose(args) => platform::diagnosis::cli::diagnose(args),
+        Command::GapBench(args) => platform::diagnosis::cli::gap_bench(args),
         Command::Export { session, csv: Some(csv), diagnosis_csv: None } => {
             let s = platform::session::Session::open(&session)?;
             let files = platform::session::export_csv(&s, &csv)?;

@@ -24,13 +24,28 @@ fn spinner(quiet: bool) -> Option<indicatif::ProgressBar> {
 }
 
 /// Arguments of `platform diagnose`.
+#[derive(Debug, clap::Args)]
 pub struct DiagnoseArgs {
+    /// Training recordings: sessions (.mcap) or CSV logs (.csv, docs/diagnosis.md).
+    #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
+    /// Held-out recordings (different command series), same formats.
+    #[arg(long, num_args = 1.., required = true)]
     pub holdout: Vec<PathBuf>,
+    /// Reference model: a rig configuration TOML (default: assets/iacs.toml, the nominal rig).
+    #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Diagnosis settings (default: assets/diagnosis.toml).
+    #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Write an HTML report with plots into this folder.
+    #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Write the machine-readable result here.
+    #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress display.
+    #[arg(long)]
     pub quiet: bool,
 }
 
@@ -112,19 +127,40 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
 }
 
 /// Arguments of `platform gap-bench`.
+#[derive(Debug, clap::Args)]
 pub struct GapBenchArgs {
+    /// Seeds per withheld effect or set (default: assets/gap_bench.toml).
+    #[arg(long)]
     pub seeds: Option<u64>,
+    /// Null runs, nothing withheld (default: assets/gap_bench.toml).
+    #[arg(long)]
     pub nulls: Option<u64>,
+    /// Comma-separated library names (default: all; "" for none: only null runs and sets).
+    #[arg(long)]
     pub effects: Option<String>,
+    /// No pairs or triples.
+    #[arg(long)]
     pub no_pairs: bool,
+    /// Training recording length [s] (default: assets/gap_bench.toml).
+    #[arg(long)]
     pub train_s: Option<f64>,
+    /// Held-out recording length [s].
+    #[arg(long)]
     pub holdout_s: Option<f64>,
+    /// Write the table and every run as JSON here.
+    #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Diagnosis settings (default: assets/diagnosis.toml).
+    #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Instead: time the diagnosis of a 10-minute session.
+    #[arg(long)]
     pub speed: bool,
-    /// Write each run's diagnosis JSON into this folder.
+    /// Write each run's diagnosis (JSON) into this folder.
+    #[arg(long)]
     pub dump: Option<PathBuf>,
-    /// Seeds run from this one (fresh recordings for re-checking a calibration).
+    /// Number the seeds from here (fresh recordings, e.g. to re-check a calibration).
+    #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
 }
 

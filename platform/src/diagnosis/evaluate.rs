@@ -252,14 +252,7 @@ impl<'a> Dataset<'a> {
 
     /// The output-error statistics of `p` over every window.
     pub fn stats(&self, p: &Prepared) -> Stats {
-        (0..self.windows.len())
-            .into_par_iter()
-            .map(|wi| {
-                let mut s = Stats::default();
-                self.simulate(p, wi, |_, r, _| s.add(r));
-                s
-            })
-            .reduce(Stats::default, Stats::merge)
+        self.stats_per_log(p).into_iter().fold(Stats::default(), Stats::merge)
     }
 
     /// The statistics of each recording separately (`n_logs` of them).
@@ -289,11 +282,8 @@ impl<'a> Dataset<'a> {
                 let mut r0 = Vec::new();
                 self.residual_vector(base, wi, &mut r0);
                 let mut lin = Linearization::zero(p);
-                for pair in r0.chunks(N_CH).collect::<Vec<_>>().windows(2) {
-                    for c in 0..N_CH {
-                        lin.lag1 += pair[0][c] * pair[1][c];
-                    }
-                }
+                // Tick t and t + 1 of the same channel are N_CH apart in the row-major vector.
+                lin.lag1 = r0.iter().zip(r0.iter().skip(N_CH)).map(|(a, b)| a * b).sum();
                 for row in r0.chunks(N_CH) {
                     lin.stats.add(row.try_into().unwrap_or(&[0.0; N_CH]));
                 }

@@ -266,7 +266,8 @@ pub fn run_case(
     let hold_ds = Dataset::new(&holdout, &cfg.windows, sigma, cfg.windows.holdout_max_windows * holdout.len());
     let prep = |m: &ModelSpec| Prepared::new(m).map_err(|e| anyhow!("{e}"));
     let c_true = hold_ds.stats(&prep(&truth_model)?).normalised();
-    let c_ref = hold_ds.stats(&prep(&reference)?).normalised();
+    // The diagnosis scored the reference on the same held-out windows with the same σ.
+    let c_ref = d.holdout_cost[0];
     let c_aug = d.holdout_cost.last().copied().unwrap_or(c_ref);
     let gap = c_ref - c_true;
     Ok(RunResult {
