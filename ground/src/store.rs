@@ -275,6 +275,7 @@ mod tests {
             health: Health::default(),
             timing: LoopTiming::default(),
             truth: None,
+            ..Default::default()
         }
     }
 

@@ -46,7 +46,7 @@ impl Mode {
 }
 
 /// Controller gains of Eq. 11 (diagonal G_p, G_r as in the paper).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GainSet {
     pub gp: [f64; 3],
@@ -126,6 +126,21 @@ pub enum Command {
     Safe,
     /// Stop everything now: Safe, and cancel excitation, pulses and identification.
     Abort,
+    /// Stop a mode sequence (spin-up, gimbal slew, spin-down, momentum dump) where it is: the
+    /// platform stays in the mode it is flying (RW holds attitude with the wheels at their
+    /// present speeds).
+    CancelSequence,
+    /// Dump the cluster's momentum now: the thrusters hold attitude while the wheels and gimbals
+    /// return to their operating point (RW, CMG and VSCMG modes; needs `confirm: true`).
+    MomentumDump {
+        #[serde(default)]
+        confirm: bool,
+    },
+    /// Dump momentum by itself whenever a wheel's or gimbal's margin to its trip falls below
+    /// the configured level (`[momentum]` in assets/flight.toml).
+    SetAutoDump {
+        enabled: bool,
+    },
 }
 
 impl Command {
@@ -143,6 +158,9 @@ impl Command {
             Command::SetAttitudeSource { .. } => "set_attitude_source",
             Command::Safe => "safe",
             Command::Abort => "abort",
+            Command::CancelSequence => "cancel_sequence",
+            Command::MomentumDump { .. } => "momentum_dump",
+            Command::SetAutoDump { .. } => "set_auto_dump",
         }
     }
 }

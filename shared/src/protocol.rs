@@ -414,7 +414,10 @@ pub fn validate_command(c: &Command) -> Result<(), String> {
         | Command::OverrideInterlock { .. }
         | Command::SetAttitudeSource { .. }
         | Command::Safe
-        | Command::Abort => {}
+        | Command::Abort
+        | Command::CancelSequence
+        | Command::MomentumDump { .. }
+        | Command::SetAutoDump { .. } => {}
     }
     Ok(())
 }

@@ -4,7 +4,10 @@
 
 use crate::mode::{AttitudeSource, Command, Event, EventKind, GainSet, Interlock, Mode};
 use crate::protocol::*;
-use crate::telemetry::{ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, Telemetry, TruthFrame};
+use crate::telemetry::{
+    ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, MomentumStatus, Sequence, SequencePhase, Telemetry,
+    TruthFrame,
+};
 use proptest::prelude::*;
 use serde_json::Value;
 use std::collections::BTreeSet;
@@ -25,6 +28,9 @@ fn commands() -> Vec<Command> {
         Command::SetAttitudeSource { source: AttitudeSource::Dmu },
         Command::Safe,
         Command::Abort,
+        Command::CancelSequence,
+        Command::MomentumDump { confirm: true },
+        Command::SetAutoDump { enabled: false },
     ]
 }
 
@@ -118,6 +124,27 @@ fn telemetry() -> Telemetry {
             regulated_pressure_pa: 6.9e5,
             bearing_stop: false,
         }),
+        sequence: shared_sequence(),
+        momentum: MomentumStatus {
+            wheel_margin_rad_s: [250.0, 240.0, 230.0, 220.0],
+            gimbal_margin_rad: [1.2, 1.1, 1.0, 0.9],
+            time_to_trip_s: Some(120.0),
+            dumps: 2,
+            auto_dump: true,
+        },
+        gains: GainSet { gp: [6.3, 6.3, 7.2], gr: [5.0, 5.0, 8.0], gamma: 5.0 },
+        gains_fixed: false,
+    }
+}
+
+fn shared_sequence() -> Sequence {
+    Sequence {
+        phase: SequencePhase::SpinUp,
+        target: Some(Mode::Cmg),
+        wheel_target_rad_s: [314.0, -314.0, 314.0, -314.0],
+        gimbal_target_rad: [FRAC_PI_4; 4],
+        progress: 0.4,
+        time_left_s: 12.5,
     }
 }
 

@@ -1,7 +1,7 @@
 //! The telemetry frame: one per 200 Hz tick, recorded in every session and (with the link) sent
 //! to the ground station. Plain arrays, SI units, names carry the unit.
 
-use crate::mode::Mode;
+use crate::mode::{GainSet, Mode};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -88,8 +88,61 @@ pub struct TruthFrame {
     pub bearing_stop: bool,
 }
 
+/// The phase of a mode sequence (DESIGN.md, "Operating the rig").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SequencePhase {
+    /// Nothing being sequenced.
+    #[default]
+    None,
+    /// RW mode, gimbals locked: the wheels are brought to the operating speeds along the null
+    /// vector of A_s (no net momentum), attitude held by Eq. 14.
+    SpinUp,
+    /// Gimbals slewed together from the RW lock to the CMG operating angle (no net momentum:
+    /// the cluster's symmetry), wheels held at speed.
+    GimbalSlew,
+    /// Wheels brought to rest along the null vector before Idle.
+    SpinDown,
+    /// Thrusters hold attitude while the wheels and gimbals return to their operating point.
+    MomentumDump,
+}
+
+/// What the platform is doing to reach the mode the operator asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Sequence {
+    pub phase: SequencePhase,
+    /// The mode the sequence ends in (`None` when nothing is sequenced).
+    pub target: Option<Mode>,
+    /// The speed each wheel is being brought to [rad/s].
+    pub wheel_target_rad_s: [f64; 4],
+    /// The angle each gimbal is being brought to [rad].
+    pub gimbal_target_rad: [f64; 4],
+    /// Fraction done, 0–1.
+    pub progress: f64,
+    /// Estimated time left [s].
+    pub time_left_s: f64,
+}
+
+/// Momentum management: how far each device is from its trip, and the dumps.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MomentumStatus {
+    /// Each wheel's margin to the overspeed trip, trip speed − |Ω| [rad/s].
+    pub wheel_margin_rad_s: [f64; 4],
+    /// Each gimbal's margin to the travel trip, trip angle − |γ| [rad].
+    pub gimbal_margin_rad: [f64; 4],
+    /// Projected time to the first overspeed or travel trip at the present rates [s]; `None`
+    /// when nothing approaches its trip.
+    pub time_to_trip_s: Option<f64>,
+    /// Momentum dumps this run (commanded and automatic).
+    pub dumps: u64,
+    /// Automatic dumps on.
+    pub auto_dump: bool,
+}
+
 /// One telemetry frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Telemetry {
     pub seq: u64,
@@ -113,4 +166,15 @@ pub struct Telemetry {
     pub health: Health,
     pub timing: LoopTiming,
     pub truth: Option<TruthFrame>,
+    /// Mode sequencing (absent in sessions recorded before it existed).
+    #[serde(default)]
+    pub sequence: Sequence,
+    #[serde(default)]
+    pub momentum: MomentumStatus,
+    /// The Eq. 11 gains the controller flies now (the thruster set in thrusters mode).
+    #[serde(default)]
+    pub gains: GainSet,
+    /// True when `gains` are the fixed `[thruster_gains]` (set_gains does not change them).
+    #[serde(default)]
+    pub gains_fixed: bool,
 }

@@ -317,6 +317,9 @@ impl FlightSoftware {
                 let e = self.modes.safe(t, "safe commanded");
                 report.events.push(e);
             }
+            Command::CancelSequence | Command::MomentumDump { .. } | Command::SetAutoDump { .. } => {
+                return Err("not yet implemented".into());
+            }
             Command::Abort => {
                 self.excitation = None;
                 self.pulse = None;
@@ -516,6 +519,13 @@ impl FlightSoftware {
             },
             timing,
             truth: None,
+            sequence: Default::default(),
+            momentum: Default::default(),
+            gains: {
+                let g = if self.modes.mode() == Mode::Thrusters { &self.cfg.thruster_gains } else { &self.gains };
+                shared::mode::GainSet { gp: g.gp, gr: g.gr, gamma: g.gamma }
+            },
+            gains_fixed: self.modes.mode() == Mode::Thrusters,
         }
     }
 }
