@@ -289,6 +289,8 @@ pub(crate) fn synthetic_telemetry(tick: u64) -> Telemetry {
             regulated_pressure_pa: 5.0e5,
             bearing_stop: false,
         }),
+        // Sequence, momentum and gains as a frame at rest has them.
+        ..Default::default()
     }
 }
 
