@@ -1,6 +1,6 @@
 //! End to end: a real `platform serve` process, real WebSocket clients over real sockets.
 //! Mode change round trip with the ack lifecycle, roles, authority hand-over, the link-loss
-//! watchdog, every kind of bad input, replay with seek.
+//! watchdog, every kind of bad input, replay beside live telemetry with seek, the favicon.
 
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader};
@@ -346,19 +346,71 @@ fn replay_lists_opens_seeks_and_plays_marked_frames() {
     c.send(json!({"type": "replay_open", "session": name}));
     let r = c.of_type(5.0, "replay");
     println!("opened: {r}");
-    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 3.0}}));
-    let r = c.of_type(5.0, "replay");
-    assert!((r["t_s"].as_f64().unwrap_or(0.0) - 3.0).abs() < 0.01);
+    // The frame at the start follows the state at once: nothing live is shown as the replay.
+    let f = c.until(5.0, "replayed frame at open", |v| v["type"] == "telemetry" && v["replay"] == true);
+    let t_open = f["frame"]["t_s"].as_f64().unwrap_or(-1.0);
+    println!("frame at open: t = {t_open} s (position {})", r["t_s"]);
+    assert!((t_open - r["t_s"].as_f64().unwrap_or(0.0)).abs() <= 0.0051, "frame at open {t_open} s");
+    // Live telemetry goes on while replaying.
+    let live = c.until(5.0, "live frame during replay", |v| v["type"] == "telemetry" && v["replay"] == false);
+    println!("live frame during replay: t = {} s, mode {}", live["frame"]["t_s"], live["frame"]["mode"]);
+    // A seek lands within one frame (5 ms) of where it was asked, and shows that frame.
+    for want in [3.0, 1.234, 4.9999] {
+        c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": want}}));
+        let r = c.of_type(5.0, "replay");
+        let f = c.until(5.0, "frame after seek", |v| v["type"] == "telemetry" && v["replay"] == true);
+        let (pos, t) = (r["t_s"].as_f64().unwrap_or(-1.0), f["frame"]["t_s"].as_f64().unwrap_or(-1.0));
+        println!("seek {want} s: position {pos} s, frame shown {t} s, error {:.4} s", (t - want).abs());
+        assert!((pos - want).abs() < 1e-9, "position {pos} after a seek to {want}");
+        assert!((t - want).abs() <= 0.0051, "frame at {t} s after a seek to {want} s: more than one frame off");
+    }
+    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 1.0}}));
+    c.of_type(5.0, "replay");
     c.send(json!({"type": "replay_control", "control": {"action": "speed", "factor": 2.0}}));
     c.of_type(5.0, "replay");
     c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
-    let f = c.until(5.0, "replayed frame", |v| v["type"] == "telemetry" && v["replay"] == true);
-    let t = f["frame"]["t_s"].as_f64().unwrap_or(-1.0);
-    println!("first replayed frame at t = {t} s");
-    assert!((2.99..4.0).contains(&t), "frame at {t} s after a seek to 3 s");
-    c.send(json!({"type": "command", "id": 1, "command": {"command": "safe"}}));
-    assert!(c.ack(1, "rejected")["reason"].as_str().is_some_and(|s| s.contains("replay")));
-    c.send(json!({"type": "range_query", "session": name, "field": "health.tilt_rad", "t0_s": 0.0, "t1_s": 6.0, "buckets": 6}));
+    // Two seconds of play at 2x and 20 Hz: the replay pacing leaves out 9 of 10 frames, which
+    // is not loss (no `dropped`); the state (position) comes at least every 0.1 s, so the
+    // position shown is never further than that from the frame displayed.
+    let (mut states, mut replayed, mut live, mut dropped) = (Vec::new(), Vec::new(), 0u32, 0u64);
+    let end = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < end {
+        let v = c.until(5.0, "replay traffic", |v| v["type"] != "history");
+        match v["type"].as_str() {
+            Some("replay") if v["playing"] == true => states.push(v["t_s"].as_f64().unwrap_or(0.0)),
+            Some("telemetry") if v["replay"] == true => replayed.push(v["frame"]["t_s"].as_f64().unwrap_or(0.0)),
+            Some("telemetry") => live += 1,
+            Some("dropped") => dropped += v["frames"].as_u64().unwrap_or(0),
+            _ => {}
+        }
+    }
+    let gaps: Vec<f64> = states.windows(2).map(|w| w[1] - w[0]).collect();
+    let within = gaps.iter().filter(|g| **g <= 2.0 * (0.1 + 0.03)).count();
+    let max_gap = gaps.iter().copied().fold(0.0, f64::max);
+    println!(
+        "2 s of play at 2x: {} replayed frames ({:.2}..{:.2} s), {} states (largest step {max_gap:.3} s of replay time, {within}/{} within 0.26 s), {live} live frames, {dropped} reported dropped",
+        replayed.len(),
+        replayed.first().copied().unwrap_or(0.0),
+        replayed.last().copied().unwrap_or(0.0),
+        states.len(),
+        gaps.len()
+    );
+    assert!(replayed.len() >= 10, "replay frames flow");
+    assert!(replayed.windows(2).all(|w| w[1] > w[0]), "replay frames in time order");
+    assert!(live >= 10, "live frames flow beside the replay");
+    assert_eq!(dropped, 0, "frames left out by replay pacing are not reported as dropped");
+    assert!(states.len() >= 5 && within * 10 >= gaps.len() * 9, "position updates at least every 0.1 s of wall time");
+    // Only safe and abort act on the live rig while replaying; anything else is refused.
+    c.send(json!({"type": "command", "id": 1, "command": {"command": "set_mode", "mode": "rw"}}));
+    let r = c.ack(1, "rejected");
+    println!("set_mode while replaying: {}", r["reason"]);
+    assert!(r["reason"].as_str().is_some_and(|s| s.contains("replay") && s.contains("safe and abort")));
+    c.send(json!({"type": "command", "id": 2, "command": {"command": "safe"}}));
+    c.ack(2, "accepted");
+    c.ack(2, "completed");
+    println!("safe while replaying: accepted and completed on the live rig");
+    c.send(json!({"type": "range_query", "session": name, "field": "health.tilt_rad", "t0_s": 0.0, "t1_s": 6.0, "buckets": 6,
+        "fields": ["wheel_speed_rad_s.0", "attitude.euler_rad.0"]}));
     let q = c.of_type(10.0, "range");
     println!("tilt per second: {}", q["buckets"]);
     let b = q["buckets"].as_array().expect("buckets");
@@ -367,8 +419,31 @@ fn replay_lists_opens_seeks_and_plays_marked_frames() {
         b[0]["max"].as_f64().unwrap_or(0.0) > b[5]["max"].as_f64().unwrap_or(1.0),
         "the tilt falls as the platform levels"
     );
+    let more: Vec<String> =
+        (0..2).map(|_| c.of_type(10.0, "range")["field"].as_str().unwrap_or_default().to_string()).collect();
+    println!("then: {more:?}");
+    assert_eq!(more, ["wheel_speed_rad_s.0", "attitude.euler_rad.0"], "one range message per field, in order");
     c.send(json!({"type": "replay_close"}));
+    c.of_type(5.0, "hello");
     c.until(5.0, "live frame", |v| v["type"] == "telemetry" && v["replay"] == false);
+}
+
+/// The favicon is served whether or not the server has the web bundle.
+#[test]
+fn favicon_is_served() {
+    use std::io::{Read, Write};
+    let p = start("favicon", 30.0);
+    let mut s = TcpStream::connect(("127.0.0.1", p.port)).expect("connect");
+    s.write_all(b"GET /favicon.ico HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n").expect("request");
+    let mut reply = Vec::new();
+    s.read_to_end(&mut reply).expect("reply");
+    let head = String::from_utf8_lossy(&reply[..reply.len().min(400)]).to_string();
+    let status = head.lines().next().unwrap_or_default().to_string();
+    println!("/favicon.ico: {status}, {} bytes in all", reply.len());
+    assert!(status.contains("200"), "{head}");
+    assert!(head.to_ascii_lowercase().contains("content-type: image/x-icon"), "{head}");
+    let body = reply.windows(4).position(|w| w == b"\r\n\r\n").map(|i| &reply[i + 4..]).unwrap_or(&[]);
+    assert_eq!(&body[..4.min(body.len())], &[0, 0, 1, 0], "an ICO file");
 }
 
 /// A served session whose process is killed loses at most about its last second: the reader

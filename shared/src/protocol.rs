@@ -114,6 +114,12 @@ pub enum ClientMessage {
         t1_s: f64,
         #[schemars(range(min = 1, max = MAX_BUCKETS))]
         buckets: u32,
+        /// More fields over the same span, each answered by its own `range` message after
+        /// `field`'s (one message for a whole plot panel, which the rate limit would otherwise
+        /// cut short after a seek).
+        #[serde(default)]
+        #[schemars(length(max = MAX_EXTRA_RANGE_FIELDS))]
+        fields: Vec<String>,
     },
 }
 
@@ -288,6 +294,8 @@ pub const MIN_REPLAY_SPEED: f64 = 0.1;
 pub const MAX_REPLAY_SPEED: f64 = 100.0;
 /// Most buckets a range query may ask for.
 pub const MAX_BUCKETS: u32 = 10_000;
+/// Most further fields (`fields`) one range query may name.
+pub const MAX_EXTRA_RANGE_FIELDS: usize = 63;
 /// Thruster valves a pulse may name (0..N_VALVES): as many as the telemetry frame carries.
 pub const N_VALVES: usize = 8;
 // Fails to compile if the telemetry frame's valve array is not N_VALVES long.
@@ -351,7 +359,7 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
                 return Err(format!("control.t_s (seek time) must be >= 0 s from the session's start, got {t_s}"));
             }
         }
-        ClientMessage::RangeQuery { t0_s, t1_s, buckets, field, session } => {
+        ClientMessage::RangeQuery { t0_s, t1_s, buckets, field, session, fields } => {
             session_name(session)?;
             finite("t0_s", *t0_s)?;
             finite("t1_s", *t1_s)?;
@@ -361,11 +369,18 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
             if !(1..=MAX_BUCKETS).contains(buckets) {
                 return Err(format!("buckets must be within 1–{MAX_BUCKETS}, got {buckets}"));
             }
-            if field.is_empty() || field.len() > MAX_FIELD_BYTES || field.chars().any(char::is_control) {
-                return Err(format!(
-                    "field must name a telemetry field (at most {MAX_FIELD_BYTES} bytes), e.g. `attitude.euler_rad.0`, got `{}`",
-                    shown(field)
-                ));
+            if fields.len() > MAX_EXTRA_RANGE_FIELDS {
+                return Err(format!("fields names {} fields, at most {MAX_EXTRA_RANGE_FIELDS}", fields.len()));
+            }
+            for (name, f) in std::iter::once(("field".to_string(), field))
+                .chain(fields.iter().enumerate().map(|(i, f)| (format!("fields[{i}]"), f)))
+            {
+                if f.is_empty() || f.len() > MAX_FIELD_BYTES || f.chars().any(char::is_control) {
+                    return Err(format!(
+                        "{name} must name a telemetry field (at most {MAX_FIELD_BYTES} bytes), e.g. `attitude.euler_rad.0`, got `{}`",
+                        shown(f)
+                    ));
+                }
             }
         }
         ClientMessage::ReplayOpen { session } => session_name(session)?,

@@ -5,8 +5,8 @@
 use crate::mode::{AttitudeSource, Command, Event, EventKind, GainSet, Interlock, Mode};
 use crate::protocol::*;
 use crate::telemetry::{
-    ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, MomentumStatus, Sequence, SequencePhase, Telemetry,
-    TruthFrame,
+    ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, MomentumStatus, Sequence, SequencePhase,
+    Telemetry, TruthFrame,
 };
 use proptest::prelude::*;
 use serde_json::Value;
@@ -57,6 +57,7 @@ fn client_samples() -> Vec<ClientMessage> {
             t0_s: 0.0,
             t1_s: 60.0,
             buckets: 600,
+            fields: vec!["wheel_speed_rad_s.0".into(), "health.tilt_rad".into()],
         },
     ];
     v.extend(

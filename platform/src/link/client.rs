@@ -6,6 +6,7 @@ use super::hub::Hub;
 use super::sessions;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
 use futures_util::{SinkExt, StreamExt};
+use shared::mode::Command;
 use shared::protocol::{self, ClientMessage, PROTOCOL_VERSION, Role, ServerMessage};
 use std::sync::Arc;
 use std::time::Instant;
@@ -13,6 +14,14 @@ use tokio::sync::{broadcast, mpsc};
 
 /// Close code for an over-long frame (RFC 6455: message too big).
 const CLOSE_TOO_BIG: u16 = 1009;
+/// Most time between two replay state messages while playing [s]: the client's timeline shows
+/// the position from them (and from the frames), so it is never more than this stale.
+const REPLAY_STATE_PERIOD_S: f64 = 0.1;
+/// How often a playing replay hands out its frames [ms].
+const REPLAY_TICK_MS: u64 = 20;
+/// Most frame credit a replay saves up [s of the client's rate] (after a stall, a burst no
+/// longer than this).
+const REPLAY_MAX_STEP_S: f64 = 0.2;
 
 /// Token bucket: `rate` per second, `burst` deep.
 struct Bucket {
@@ -46,6 +55,9 @@ struct Client {
     dropped: u64,
     tx: mpsc::Sender<ServerMessage>,
     replay: Option<super::replay::ClientReplay>,
+    /// When the replay state was last sent (it goes out at least every
+    /// [`REPLAY_STATE_PERIOD_S`] while playing).
+    replay_state_sent: Instant,
 }
 
 impl Client {
@@ -70,9 +82,10 @@ impl Client {
     }
 
     /// A live telemetry frame: sent if this client's rate is due, else skipped; a full queue
-    /// drops it and counts.
+    /// drops it and counts. Also while this client replays: replay never hides the live rig
+    /// (DESIGN.md, "Operating the rig"), so its mode and interlocks stay in view.
     fn telemetry(&mut self, t: &Arc<shared::telemetry::Telemetry>) {
-        if self.replay.is_some() || t.t_s + 1e-9 < self.last_sent_t + 1.0 / self.rate_hz {
+        if t.t_s + 1e-9 < self.last_sent_t + 1.0 / self.rate_hz {
             return;
         }
         if self.dropped > 0 {
@@ -111,11 +124,13 @@ impl Client {
             ClientMessage::Command { id, command } => {
                 let refuse = if self.role != Role::Operator {
                     Some("viewers cannot command: authenticate with the operator token first".to_string())
-                } else if self.replay.is_some() {
-                    Some(
-                        "commanding is off while this connection replays a session: send replay_close first"
-                            .to_string(),
-                    )
+                } else if self.replay.is_some() && !matches!(command, Command::Safe | Command::Abort) {
+                    // Safe and abort act on the live rig during a replay: an operator watching
+                    // a recording must still be able to stop the real platform at once.
+                    Some(format!(
+                        "`{}` is refused while this connection replays a session (only safe and abort act on the live rig): send replay_close first",
+                        command.name()
+                    ))
                 } else if !self.hub.holds_authority(self.id) {
                     Some(match self.hub.authority() {
                         Some(h) => format!(
@@ -173,8 +188,15 @@ impl Client {
                 {
                     Ok(Ok(r)) => {
                         let state = r.state(&session);
+                        // The frame at the start comes with the state, so the replay views
+                        // never show anything but the recording once it is open.
+                        let first = r.current();
                         self.replay = Some(r.named(session));
+                        self.replay_state_sent = Instant::now();
                         self.send(state).await;
+                        if let Some(f) = first {
+                            self.send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).await;
+                        }
                     }
                     Ok(Err(e)) => self.error(format!("replay_open: {e}")).await,
                     Err(e) => self.error(format!("replay_open: {e}")).await,
@@ -184,6 +206,7 @@ impl Client {
                 None => self.error("replay_control: no replay open (send replay_open first)").await,
                 Some(r) => match r.control(&control) {
                     Ok(state) => {
+                        self.replay_state_sent = Instant::now();
                         let shown =
                             matches!(control, protocol::ReplayAction::Seek { .. }).then(|| r.current()).flatten();
                         self.send(state).await;
@@ -202,20 +225,34 @@ impl Client {
                     self.send(self.hello()).await;
                 }
             }
-            ClientMessage::RangeQuery { session, field, t0_s, t1_s, buckets } => {
+            ClientMessage::RangeQuery { session, field, t0_s, t1_s, buckets, fields } => {
                 let Some(path) = sessions::resolve(&self.hub.sessions_dir, &session) else {
                     self.error(format!("range_query: no session named `{session}` (send list_sessions)")).await;
                     return;
                 };
-                let f = field.clone();
+                let all: Vec<String> = std::iter::once(field).chain(fields).collect();
                 let hub = self.hub.clone();
+                let names = all.clone();
+                // One blocking task for the whole list: the fields share the index's caches.
                 let r = tokio::task::spawn_blocking(move || {
-                    super::replay::range(&hub.indexes, &path, &f, t0_s, t1_s, buckets)
+                    names
+                        .iter()
+                        .map(|f| super::replay::range(&hub.indexes, &path, f, t0_s, t1_s, buckets))
+                        .collect::<Vec<_>>()
                 })
                 .await;
                 match r {
-                    Ok(Ok(b)) => self.send(ServerMessage::Range { session, field, buckets: b }).await,
-                    Ok(Err(e)) => self.error(format!("range_query: {e}")).await,
+                    Ok(results) => {
+                        for (field, r) in all.into_iter().zip(results) {
+                            match r {
+                                Ok(b) => {
+                                    self.send(ServerMessage::Range { session: session.clone(), field, buckets: b })
+                                        .await
+                                }
+                                Err(e) => self.error(format!("range_query: {e}")).await,
+                            }
+                        }
+                    }
                     Err(e) => self.error(format!("range_query: {e}")).await,
                 }
             }
@@ -259,6 +296,7 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
         dropped: 0,
         tx,
         replay: None,
+        replay_state_sent: Instant::now(),
     };
     c.send(c.hello()).await;
     let mut tel = hub.telemetry.subscribe();
@@ -270,8 +308,10 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
         burst: hub.cfg.rate_limit_burst,
     };
     let mut limited_since: Option<Instant> = None;
-    let mut replay_tick = tokio::time::interval(std::time::Duration::from_millis(20));
+    let mut replay_tick = tokio::time::interval(std::time::Duration::from_millis(REPLAY_TICK_MS));
     let mut last_replay = Instant::now();
+    // Replay frame credit [frames] and the wall time not yet handed to the replay clock [s].
+    let (mut credit, mut pending_dt) = (0.0f64, 0.0f64);
     loop {
         tokio::select! {
             m = stream.next() => {
@@ -330,14 +370,36 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                 let dt = last_replay.elapsed().as_secs_f64();
                 last_replay = Instant::now();
                 if let Some(r) = &mut c.replay {
-                    let max = ((c.rate_hz * dt).ceil() as usize).max(1);
-                    let (frames, skipped) = r.advance(dt, max);
-                    if skipped > 0 {
-                        let _ = c.tx.try_send(ServerMessage::Dropped { frames: skipped });
+                    let was_playing = r.is_playing();
+                    if !was_playing {
+                        (credit, pending_dt) = (0.0, 0.0);
+                        continue;
                     }
-                    for f in frames {
-                        if c.tx.try_send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).is_err() {
-                            c.dropped += 1;
+                    // Frames go out at the client's rate on average: a credit of rate × wall
+                    // time, spent a whole frame at a time (the clock moves on when it is).
+                    credit = (credit + c.rate_hz * dt).min(c.rate_hz * REPLAY_MAX_STEP_S);
+                    pending_dt += dt;
+                    let mut sent_frames = false;
+                    if credit >= 1.0 {
+                        sent_frames = true;
+                        let max = credit.floor();
+                        credit -= max;
+                        // Frames the rate cap leaves out are decimation, not loss: they are not
+                        // reported as `dropped` (which means live frames this client missed).
+                        let frames = r.advance(std::mem::take(&mut pending_dt), max as usize);
+                        for f in frames {
+                            // A full queue loses a replay frame; the next one shows the position.
+                            let _ = c.tx.try_send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) });
+                        }
+                    }
+                    // Due one tick early, so that no two states are more than the period apart.
+                    let due = c.replay_state_sent.elapsed().as_secs_f64()
+                        >= REPLAY_STATE_PERIOD_S - REPLAY_TICK_MS as f64 / 1000.0;
+                    // The state follows every batch of frames, so the position a client shows
+                    // is that of the frame it shows; and at least every period besides.
+                    if sent_frames || due || was_playing != r.is_playing() {
+                        if c.tx.try_send(r.current_state()).is_ok() {
+                            c.replay_state_sent = Instant::now();
                         }
                     }
                 }

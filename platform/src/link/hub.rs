@@ -6,7 +6,7 @@ use super::LinkConfig;
 use super::control_loop::{LoopCommand, LoopReport};
 use shared::mode::{Command, CommandOutcome, Event, EventKind, Mode};
 use shared::protocol::{AckStatus, HistoryEntry, PlatformSummary, ServerMessage};
-use shared::telemetry::Telemetry;
+use shared::telemetry::{SequencePhase, Telemetry};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -35,6 +35,8 @@ struct Pending {
     id: u64,
     rule: Completion,
     deadline_t_s: f64,
+    /// Rig time of the tick that accepted it: frames older than that say nothing about it.
+    accepted_t_s: f64,
 }
 
 struct State {
@@ -240,7 +242,16 @@ impl Hub {
             Command::Excitation { duration_s, .. } => Completion::At { t_s: t_s + duration_s },
             _ => Completion::Now,
         };
-        s.pending.insert(seq, Pending { client, id, rule, deadline_t_s: t_s + self.cfg.completion_timeout_s });
+        s.pending.insert(
+            seq,
+            Pending {
+                client,
+                id,
+                rule,
+                deadline_t_s: t_s + self.cfg.completion_timeout_s,
+                accepted_t_s: f64::INFINITY,
+            },
+        );
         if let Some(tx) = s.clients.get(&client) {
             let _ = tx.try_send(ServerMessage::Ack { id, status: AckStatus::Received, reason: None });
         }
@@ -268,6 +279,9 @@ impl Hub {
             for (seq, outcome) in r.outcomes {
                 match outcome {
                     CommandOutcome::Accepted => {
+                        if let Some(p) = s.pending.get_mut(&seq) {
+                            p.accepted_t_s = r.t_s;
+                        }
                         Self::ack(&mut s, seq, AckStatus::Accepted, None);
                         if s.pending.get(&seq).is_some_and(|p| p.rule == Completion::Now) {
                             Self::ack(&mut s, seq, AckStatus::Completed, None);
@@ -294,10 +308,26 @@ impl Hub {
             .collect();
         for seq in accepted {
             let Some(p) = s.pending.get(&seq).cloned() else { continue };
+            // The report and the telemetry of one tick travel separately: a frame from before
+            // the command took effect must not fail it ("mode left") on its way.
+            if t.t_s + 1e-9 < p.accepted_t_s {
+                continue;
+            }
             let done = match p.rule {
                 Completion::Now => Some(Ok(())),
                 Completion::Mode { mode, locked } => {
-                    if t.mode == mode && (!locked || t.commands.gimbal_lock.iter().all(|l| *l)) {
+                    // A sequence towards the mode (spin-up, gimbal slew, spin-down) is the
+                    // mode coming about: it flies another mode meanwhile (RW while the wheels
+                    // spin up for CMG) and may take longer than the completion timeout.
+                    let sequencing = t.sequence.target == Some(mode) && t.sequence.phase != SequencePhase::None;
+                    if sequencing {
+                        let left = t.sequence.time_left_s.max(0.0);
+                        let until = t.t_s + left + self.cfg.completion_timeout_s;
+                        if let Some(p) = s.pending.get_mut(&seq) {
+                            p.deadline_t_s = p.deadline_t_s.max(until);
+                        }
+                        None
+                    } else if t.mode == mode && (!locked || t.commands.gimbal_lock.iter().all(|l| *l)) {
                         Some(Ok(()))
                     } else if t.mode != mode {
                         Some(Err(format!("mode left for {} before completion", t.mode.name())))
@@ -315,8 +345,9 @@ impl Hub {
                     }
                 }
             };
+            let deadline = s.pending.get(&seq).map_or(p.deadline_t_s, |p| p.deadline_t_s);
             let done = match done {
-                None if t.t_s > p.deadline_t_s => {
+                None if t.t_s > deadline => {
                     Some(Err(format!("not completed within {} s", self.cfg.completion_timeout_s)))
                 }
                 d => d,

@@ -192,6 +192,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             .route("/sessions/{name}", get(session_file))
             .route("/api/reports", get(api_reports))
             .route("/reports/{name}/{file}", get(report_file))
+            .route("/favicon.ico", get(favicon))
             .route("/", get(static_file_root))
             .route("/{*path}", get(static_file))
             .with_state(state);
@@ -283,6 +284,14 @@ async fn report_file(UrlPath((name, file)): UrlPath<(String, String)>, State(s):
     }
 }
 
+/// The ground station's icon (`assets/web/favicon.ico`), built in: browsers ask for it whether
+/// or not the server has the web bundle.
+const FAVICON: &[u8] = include_bytes!("../../../assets/web/favicon.ico");
+
+async fn favicon() -> Response {
+    ([(header::CONTENT_TYPE, "image/x-icon"), (header::CACHE_CONTROL, "max-age=86400")], FAVICON).into_response()
+}
+
 async fn static_file_root(state: State<AppState>) -> Response {
     static_file(UrlPath("index.html".to_string()), state).await
 }
@@ -295,6 +304,8 @@ fn content_type(p: &Path) -> &'static str {
         Some("css") => "text/css",
         Some("json") => "application/json",
         Some("png") => "image/png",
+        Some("ico") => "image/x-icon",
+        Some("svg") => "image/svg+xml",
         _ => "application/octet-stream",
     }
 }

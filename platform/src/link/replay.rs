@@ -86,11 +86,21 @@ impl ClientReplay {
         self.cursor.current_frame().ok().flatten().and_then(|f| f.decode().ok())
     }
 
-    /// The frames due after `wall_dt_s` of wall time, at most `max`, and how many the cap left out.
-    pub fn advance(&mut self, wall_dt_s: f64, max: usize) -> (Vec<Telemetry>, u64) {
+    /// The state of this replay under its own name.
+    pub fn current_state(&self) -> ServerMessage {
+        self.state(&self.session)
+    }
+
+    pub fn is_playing(&self) -> bool {
+        self.cursor.is_playing()
+    }
+
+    /// The frames due after `wall_dt_s` of wall time, at most `max` (evenly spread over the
+    /// span the clock passed, the last the newest).
+    pub fn advance(&mut self, wall_dt_s: f64, max: usize) -> Vec<Telemetry> {
         match self.cursor.advance(wall_dt_s, max) {
-            Ok(a) => (a.frames.iter().filter_map(|f| f.decode().ok()).collect(), a.skipped),
-            Err(_) => (Vec::new(), 0),
+            Ok(a) => a.frames.iter().filter_map(|f| f.decode().ok()).collect(),
+            Err(_) => Vec::new(),
         }
     }
 }
