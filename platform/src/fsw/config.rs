@@ -7,6 +7,8 @@ use super::control::ControlConfig;
 use super::control::stabilizer::Gains;
 use super::estimation::EstimationConfig;
 use super::modes::{InterlocksConfig, ModesConfig};
+use super::momentum::MomentumConfig;
+use super::sequencer::SequencerConfig;
 use crate::config::RigConfig;
 use anyhow::{Context, Result, anyhow};
 use serde::Deserialize;
@@ -48,6 +50,8 @@ struct FlightFile {
     interlocks: InterlocksConfig,
     moi_id: MoiIdConfig,
     wheels: WheelsConfig,
+    sequencer: SequencerConfig,
+    momentum: MomentumConfig,
     thruster_gains: Gains,
 }
 
@@ -64,6 +68,8 @@ impl FlightFile {
             interlocks: self.interlocks,
             moi_id: self.moi_id,
             wheels: self.wheels,
+            sequencer: self.sequencer,
+            momentum: self.momentum,
             thruster_gains: self.thruster_gains,
         }
     }
@@ -81,6 +87,8 @@ pub struct FlightConfig {
     pub interlocks: InterlocksConfig,
     pub moi_id: MoiIdConfig,
     pub wheels: WheelsConfig,
+    pub sequencer: SequencerConfig,
+    pub momentum: MomentumConfig,
     /// Eq. 11 gains of thruster mode.
     pub thruster_gains: Gains,
 }
@@ -146,6 +154,8 @@ impl FlightConfig {
         }
         self.thruster_gains.validate().map_err(|e| format!("thruster_gains: {e}"))?;
         check("wheels.bias_gain_per_s", self.wheels.bias_gain_per_s)?;
+        self.sequencer.validate(self.interlocks.wheel_overspeed_rpm, self.interlocks.gimbal_travel_trip_deg)?;
+        self.momentum.validate()?;
         check("wheels.speed_hold_gain_per_s", self.wheels.speed_hold_gain_per_s)
     }
 }

@@ -158,14 +158,25 @@ pub fn wheel_accel_command(
     i_ws: &[f64; N_UNITS],
     wheel_speed: &[f64; N_UNITS],
 ) -> [f64; N_UNITS] {
+    wheel_accel_for_torque(&control_torque(gains, alpha, omega), omega, a_s, i_ws, wheel_speed)
+}
+
+/// Eq. 14 for a given torque `u` [N m] (Eq. 11's, or Eq. 11's plus an excitation):
+/// `Ω̇_c = −(A_s I_ws)† [ ω × A_s I_ws Ω + u ]`. Bad input as [`wheel_accel_command`].
+pub fn wheel_accel_for_torque(
+    u: &Vector3<f64>,
+    omega: &Vector3<f64>,
+    a_s: &Matrix3x4<f64>,
+    i_ws: &[f64; N_UNITS],
+    wheel_speed: &[f64; N_UNITS],
+) -> [f64; N_UNITS] {
     let mut m = *a_s;
     for k in 0..N_UNITS {
         m.column_mut(k).scale_mut(i_ws[k]);
     }
-    if !(omega.iter().all(|v| v.is_finite()) && m.iter().all(|v| v.is_finite())) {
+    if !(omega.iter().all(|v| v.is_finite()) && m.iter().all(|v| v.is_finite()) && u.iter().all(|v| v.is_finite())) {
         return [0.0; N_UNITS];
     }
-    let u = control_torque(gains, alpha, omega);
     let h_w = m * Vector4::from(*wheel_speed);
     let gyro = if h_w.iter().all(|v| v.is_finite()) { omega.cross(&h_w) } else { Vector3::zeros() };
     match min_norm_solve_rank_safe(&m, &(gyro + u)) {

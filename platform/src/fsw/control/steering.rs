@@ -25,8 +25,13 @@
 //! reported for telemetry.
 //!
 //! Limits: the commands are scaled down together (the torque direction is kept) so that no gimbal
-//! exceeds `max_gimbal_rate_deg_s` and no wheel `max_wheel_accel_rad_s2`. Gimbal travel (±100°) is
-//! the gimbal servo's business, not the steering's.
+//! exceeds `max_gimbal_rate_deg_s` and no wheel `max_wheel_accel_rad_s2`.
+//!
+//! Gimbal travel: [`cmg_null_motion`] and [`vscmg_null_motion`] add the part of a preferred motion
+//! (gimbals back to their operating angle, wheels back to their operating speed) that puts no
+//! torque on the platform, `(1 − W Qᵀ (Q W Qᵀ)⁻¹ Q) η_pref` (Schaub & Junkins' null motion), so the
+//! gimbals stay near the operating angle in normal operation; what the null space cannot undo
+//! (momentum the platform handed the cluster) the momentum dump does (`fsw::momentum`).
 
 use super::right_inverse::{gram, min_norm_solve_rank_safe, weighted_damped_solve, weighted_solve_rank_safe};
 use crate::model::cluster::{N_UNITS, Unit};
@@ -226,13 +231,8 @@ pub fn vscmg_steering(
         return zero;
     }
     let (m, delta) = singularity_measures(&d, h_bar2);
-    let w_s = cfg.vscmg_wheel_weight0 * (-cfg.vscmg_mu * delta).exp();
+    let (q, w, w_s) = vscmg_weighted_q(cfg, &d, delta, a_s, i_ws);
     let (g_max, a_max) = (cfg.max_gimbal_rate_rad_s(), cfg.max_wheel_accel_rad_s2);
-    // Q scaled to full range: columns are the torques of a full-rate gimbal, a full-accel wheel.
-    let q = SMatrix::<f64, 3, 8>::from_fn(|r, c| {
-        if c < N_UNITS { d[(r, c)] * g_max } else { -a_s[(r, c - N_UNITS)] * i_ws[c - N_UNITS] * a_max }
-    });
-    let w = SVector::<f64, 8>::from_fn(|c, _| if c < N_UNITS { cfg.vscmg_gimbal_weight } else { w_s });
     let Some(x) = weighted_solve_rank_safe(&q, &w, tau) else {
         return VscmgCommand { singularity: m, singularity_normalised: delta, wheel_weight: w_s, ..zero };
     };
@@ -246,6 +246,87 @@ pub fn vscmg_steering(
         wheel_weight: w_s,
         rate_scale: scale,
     }
+}
+
+/// `Q = [D E]` scaled to full range (columns: the torque of a full-rate gimbal, of a full-
+/// acceleration wheel), the weights `W` and the wheel weight `W_s` at the measure `δ`.
+fn vscmg_weighted_q(
+    cfg: &SteeringConfig,
+    d: &Matrix3x4<f64>,
+    delta: f64,
+    a_s: &Matrix3x4<f64>,
+    i_ws: &[f64; N_UNITS],
+) -> (SMatrix<f64, 3, 8>, SVector<f64, 8>, f64) {
+    let w_s = cfg.vscmg_wheel_weight0 * (-cfg.vscmg_mu * delta).exp();
+    let (g_max, a_max) = (cfg.max_gimbal_rate_rad_s(), cfg.max_wheel_accel_rad_s2);
+    let q = SMatrix::<f64, 3, 8>::from_fn(|r, c| {
+        if c < N_UNITS { d[(r, c)] * g_max } else { -a_s[(r, c - N_UNITS)] * i_ws[c - N_UNITS] * a_max }
+    });
+    let w = SVector::<f64, 8>::from_fn(|c, _| if c < N_UNITS { cfg.vscmg_gimbal_weight } else { w_s });
+    (q, w, w_s)
+}
+
+/// The part of `pref` that `q` maps to no torque: `pref − W qᵀ (q W qᵀ)⁻¹ q pref`. Where `q`
+/// loses rank the rank-safe solve keeps the result bounded; non-finite input gives zero.
+pub fn null_motion<const N: usize>(
+    q: &SMatrix<f64, 3, N>,
+    w: &SVector<f64, N>,
+    pref: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    if !(pref.iter().all(|v| v.is_finite()) && q.iter().all(|v| v.is_finite())) {
+        return SVector::zeros();
+    }
+    match weighted_solve_rank_safe(q, w, &(q * pref)) {
+        Some(x) => pref - x,
+        None => SVector::zeros(),
+    }
+}
+
+/// CMG null motion: the gimbal rates [rad/s] towards the preferred rates `pref` [rad/s] that
+/// put no torque on the platform (`D γ̇ = 0`), capped at `max` [rad/s] (scaled together).
+pub fn cmg_null_motion(
+    a_t: &Matrix3x4<f64>,
+    i_ws: &[f64; N_UNITS],
+    wheel_speed: &[f64; N_UNITS],
+    pref: &[f64; N_UNITS],
+    max: f64,
+) -> [f64; N_UNITS] {
+    let (d, _) = cmg_output_matrix(a_t, i_ws, wheel_speed);
+    capped(null_motion(&d, &Vector4::repeat(1.0), &Vector4::from(*pref)).into(), max)
+}
+
+/// VSCMG null motion: gimbal rates [rad/s] and wheel accelerations [rad/s²] towards the
+/// preferred `pref_gamma_dot`, `pref_wheel_accel` that put no torque on the platform, weighted
+/// as the VSCMG steering weighs them; the gimbal rates capped at `max_gimbal` [rad/s].
+#[allow(clippy::too_many_arguments)]
+pub fn vscmg_null_motion(
+    cfg: &SteeringConfig,
+    a_s: &Matrix3x4<f64>,
+    a_t: &Matrix3x4<f64>,
+    i_ws: &[f64; N_UNITS],
+    wheel_speed: &[f64; N_UNITS],
+    pref_gamma_dot: &[f64; N_UNITS],
+    pref_wheel_accel: &[f64; N_UNITS],
+    max_gimbal: f64,
+) -> ([f64; N_UNITS], [f64; N_UNITS]) {
+    let (d, h_bar2) = cmg_output_matrix(a_t, i_ws, wheel_speed);
+    let (_, delta) = singularity_measures(&d, h_bar2);
+    let (q, w, _) = vscmg_weighted_q(cfg, &d, delta, a_s, i_ws);
+    let (g_max, a_max) = (cfg.max_gimbal_rate_rad_s(), cfg.max_wheel_accel_rad_s2);
+    let pref = SVector::<f64, 8>::from_fn(|c, _| {
+        if c < N_UNITS { pref_gamma_dot[c] / g_max } else { pref_wheel_accel[c - N_UNITS] / a_max }
+    });
+    let x = null_motion(&q, &w, &pref);
+    let g: [f64; N_UNITS] = std::array::from_fn(|k| x[k] * g_max);
+    let biggest = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = if biggest > max_gimbal { max_gimbal / biggest } else { 1.0 };
+    (g.map(|v| v * scale), std::array::from_fn(|k| x[k + N_UNITS] * a_max * scale))
+}
+
+/// `v` scaled down together so that no element exceeds `max` in size.
+fn capped(v: [f64; N_UNITS], max: f64) -> [f64; N_UNITS] {
+    let biggest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if biggest > max { v.map(|x| x * max / biggest) } else { v }
 }
 
 #[cfg(test)]

@@ -307,3 +307,28 @@ fn bad_inputs_command_zero() {
     // Exact up to the rank-loss damping (A_s at gamma = 0 has no z row: right_inverse).
     assert!((got - v3([0.01, 0.0, 0.0])).norm() < 1e-6 * 0.01);
 }
+
+/// Null motion towards the operating angle puts no torque on the platform and still moves the
+/// gimbals there, in CMG and in VSCMG mode.
+#[test]
+fn null_motion_makes_no_torque_and_moves_the_gimbals_home() {
+    let c = cfg();
+    let iw = i_ws();
+    let gamma = [0.4, -0.2, 0.3, -0.5];
+    let speed = [SPEED, -SPEED, SPEED, -SPEED];
+    let (a_s, a_t) = actuator_axes(&units(), &gamma);
+    let pref: [f64; 4] = gamma.map(|g| -0.1 * g);
+    let max = 2.0 * shared::units::DEG_TO_RAD;
+    let g = cmg_null_motion(&a_t, &iw, &speed, &pref, max);
+    let torque = delivered(&a_s, &a_t, &g, &[0.0; 4], &speed);
+    let towards: f64 = g.iter().zip(&pref).map(|(a, b)| a * b).sum();
+    println!("CMG null motion {g:?} rad/s, torque {:?} N m, pref·motion {towards:.3e}", torque.as_slice());
+    assert!(torque.norm() < 1e-12, "null motion makes torque");
+    assert!(towards > 0.0, "null motion does not go towards the operating angle");
+    assert!(g.iter().all(|r| r.abs() <= max + 1e-15));
+    let (g, w) = vscmg_null_motion(&c, &a_s, &a_t, &iw, &speed, &pref, &[1.0, 0.0, -1.0, 0.0], max);
+    let torque = delivered(&a_s, &a_t, &g, &w, &speed);
+    println!("VSCMG null motion gimbals {g:?}, wheels {w:?}, torque {:?} N m", torque.as_slice());
+    assert!(torque.norm() < 1e-12);
+    assert!(g.iter().zip(&pref).map(|(a, b)| a * b).sum::<f64>() > 0.0);
+}
