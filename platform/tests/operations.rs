@@ -41,6 +41,8 @@ struct Figures {
     min_gimbal_margin_deg: f64,
     max_sequence_error_deg: f64,
     dumps: u64,
+    /// Supply pressure at the start and the end [psi] (the dumps' gas).
+    supply_psi: (f64, f64),
     summary: RunSummary,
 }
 
@@ -59,6 +61,7 @@ fn fly(mode: Mode, duration_s: f64) -> Figures {
     let flight = FlightConfig::default_flight();
     let (mut reached_s, mut peak, mut wmargin, mut gmargin, mut seq_err, mut dumps) =
         (None, 0.0f64, f64::INFINITY, f64::INFINITY, 0.0f64, 0);
+    let mut supply = (0.0f64, 0.0f64);
     let mut obs = |t: &Telemetry| {
         if t.t_s < 1.0 {
             return;
@@ -75,7 +78,7 @@ fn fly(mode: Mode, duration_s: f64) -> Figures {
                 t.commands.gimbal_rate_rad_s.map(|g| (g.to_degrees() * 100.0).round() / 100.0)
             );
         }
-        if t.mode == mode && t.sequence.phase != SequencePhase::SpinUp {
+        if t.mode == mode && t.sequence.phase == SequencePhase::None {
             reached_s.get_or_insert(t.t_s - 1.0);
         }
         if reached_s.is_none() {
@@ -89,6 +92,9 @@ fn fly(mode: Mode, duration_s: f64) -> Figures {
             gmargin = gmargin.min(t.momentum.gimbal_margin_rad.iter().fold(f64::INFINITY, |a, v| a.min(*v)));
         }
         dumps = t.momentum.dumps;
+        let p = t.supply_pressure_pa / shared::units::PSI_TO_PA;
+        supply.0 = supply.0.max(p);
+        supply.1 = p;
     };
     let summary =
         run(&exp, &flight, BatchOptions { out_dir: None, progress: false, observer: Some(&mut obs) }).expect("run");
@@ -99,6 +105,7 @@ fn fly(mode: Mode, duration_s: f64) -> Figures {
         min_gimbal_margin_deg: gmargin.to_degrees(),
         max_sequence_error_deg: seq_err,
         dumps,
+        supply_psi: supply,
         summary,
     }
 }
@@ -109,7 +116,7 @@ fn print(mode: Mode, f: &Figures) {
     }
     println!(
         "{}: reached after {:?} s, attitude error during the sequence ≤ {:.2}°, peak wheel {:.0} rpm, \
-         smallest wheel margin {:.0} rpm, smallest gimbal-travel margin {:.1}°, dumps {}, final mode {:?}",
+         smallest wheel margin {:.0} rpm, smallest gimbal-travel margin {:.1}°, dumps {}, supply {:.0} -> {:.0} psi, final mode {:?}",
         mode.name(),
         f.reached_s,
         f.max_sequence_error_deg,
@@ -117,6 +124,8 @@ fn print(mode: Mode, f: &Figures) {
         f.min_wheel_margin_rpm,
         f.min_gimbal_margin_deg,
         f.dumps,
+        f.supply_psi.0,
+        f.supply_psi.1,
         f.summary.last.map(|t| t.mode)
     );
 }

@@ -57,7 +57,7 @@ fn rw_accelerations() {
         let st = plant.initial_state([FRAC_PI_2; N_UNITS], spin);
         accel(&plant, &st, &cmd, &locked)
     };
-    // Unit 3's spin axis at 90° is (-0.816, 0, 0.577): a negative wheel torque pushes the body +x.
+    // Unit 3's spin axis at 90° is (-0.816, 0, 0.577): a positive wheel torque pushes the body +x.
     let x = case(&[(2, 1.0)]);
     let y = case(&[(3, 1.0)]);
     let z = case(&[(0, 1.0), (2, 1.0)]);
@@ -67,8 +67,8 @@ fn rw_accelerations() {
         Row { name: "RW z (two RWs @1500 rpm)", paper_deg_s2: 1.1, model_deg_s2: z.z.abs() },
     ];
     println!("x case accel {x:?}, y case {y:?}, z case {z:?} deg/s^2");
-    let bad = report(&rows, 0.15);
-    assert!(bad.is_empty(), "rows outside 15%: {bad:?}");
+    let bad = report(&rows, 0.10);
+    assert!(bad.is_empty(), "rows outside 10%: {bad:?}");
 }
 
 /// Thrusters at the default ("average") set levels, through the dynamics.
@@ -96,40 +96,38 @@ fn thruster_accelerations() {
     assert!(bad.is_empty(), "rows outside 15%: {bad:?}");
 }
 
-/// CMG mode: wheels at 4000 rpm (1.76 N m s, Table 2), gimbals at 0 and gimbaling at the rate
-/// that gives the paper's "maximum output torque of 170 mNm" per CMG (section CMGs/VSCMGs),
-/// two CMGs per axis ("2 CMGs"). The gimbal servo lag is off so the rate is reached at once.
-///
-/// The z row cannot be met by this geometry (nor, with the RW rows, by any symmetric one): a
-/// gimbal axis tilted 35.26° from the vertical lets a CMG's output torque have at most
-/// sin 35.26° = 0.577 of it about z, giving 0.63 deg/s² with two CMGs where Table 2 says 1.8.
-/// The test asserts x and y within 15% and prints z.
+/// CMG mode at Table 2's own operating point ("CMG Output Torque (per wheel) 280 mNm, 3000 RPM,
+/// γ̇ = 13.3 deg/s"): wheels at 3000 rpm, gimbals at the CMG operating angle of assets/flight.toml
+/// (28°), two CMGs per axis ("2 CMGs") gimbaling at 13.3 deg/s. The gimbal servo lag is off so the
+/// rate is reached at once. With I_ws = 4.2e-3 kg m² (1.76 N m s at 4000 rpm) one CMG gives
+/// I_ws Ω γ̇ = 0.306 N m, 9 % over the table's 280 mN m (the table's two rows do not quite agree
+/// with each other); the geometry puts 0.45 of it about x or y and 0.89 about z (assets/iacs.toml).
 #[test]
 fn cmg_accelerations() {
     let mut cfg = RigConfig::default_rig();
     cfg.effects.gimbal_lag = false;
     let plant = Plant::new(&cfg).expect("plant");
-    let speed = 4000.0 * RPM_TO_RAD_S;
+    let speed = 3000.0 * RPM_TO_RAD_S;
+    let rate = 13.3 * DEG_TO_RAD;
+    let home = platform::fsw::config::FlightConfig::default_flight().sequencer.operating_gimbal_deg * DEG_TO_RAD;
     let h = cfg.vscmg[0].wheel_spin_inertia_kg_m2 * speed;
-    let rate = 0.170 / h;
-    println!("h = {h:.3} N m s, gimbal rate {:.2} deg/s for 170 mN m", rate / DEG_TO_RAD);
-    let st = plant.initial_state([0.0; N_UNITS], [speed; N_UNITS]);
+    println!("h = {h:.3} N m s, h γ̇ = {:.3} N m per CMG, gimbals at {:.1}°", h * rate, home / DEG_TO_RAD);
+    let st = plant.initial_state([home; N_UNITS], [speed; N_UNITS]);
     let idle = Commands::default();
     let gimbal = |rates: [f64; N_UNITS]| {
         let cmd = Commands { gimbal_rate_rad_s: rates.map(|r| r * rate), ..Commands::default() };
         accel(&plant, &st, &cmd, &idle)
     };
-    let x = gimbal([-1.0, 0.0, 1.0, 0.0]);
-    let y = gimbal([0.0, -1.0, 0.0, 1.0]);
-    let z = gimbal([-1.0, 0.0, -1.0, 0.0]);
+    // Units 1 and 3 torque in the x-z plane, mirror images: opposite rates add about x, equal about z.
+    let x = gimbal([1.0, 0.0, -1.0, 0.0]);
+    let y = gimbal([0.0, 1.0, 0.0, -1.0]);
+    let z = gimbal([1.0, 0.0, 1.0, 0.0]);
     println!("x case {x:?}, y case {y:?}, z case {z:?} deg/s^2");
     let rows = [
         Row { name: "CMG x (2 CMGs)", paper_deg_s2: 1.22, model_deg_s2: x.x.abs() },
         Row { name: "CMG y (2 CMGs)", paper_deg_s2: 1.26, model_deg_s2: y.y.abs() },
         Row { name: "CMG z (2 CMGs)", paper_deg_s2: 1.8, model_deg_s2: z.z.abs() },
     ];
-    let bad = report(&rows, 0.15);
-    println!("outside 15%: {bad:?}");
-    assert!(!bad.contains(&"CMG x (2 CMGs)") && !bad.contains(&"CMG y (2 CMGs)"));
-    assert!(z.z.abs() > 0.5, "z must still be of the geometry's order");
+    let bad = report(&rows, 0.10);
+    assert!(bad.is_empty(), "rows outside 10%: {bad:?}");
 }

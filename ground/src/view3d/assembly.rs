@@ -242,7 +242,7 @@ pub fn assemble(scene: &Scene, rig: &RigGeometry, out: &mut Vec<DrawItem>) {
     push(MeshId::BearingCup, world, PEDESTAL, 1.0, 1.0, Pass::Opaque);
     push(MeshId::Pedestal, world, PEDESTAL, 1.0, 1.0, Pass::Opaque);
 
-    // The VSCMG pyramid: the motor is fixed to the body; the frame turns by γ about g; the wheel
+    // The VSCMGs: the motor is fixed to the body; the frame turns by γ about g; the wheel
     // turns by its angle about s(γ) = cos γ s₀ + sin γ t₀ (`iacs.toml` [[vscmg]]).
     for (k, u) in rig.units.iter().enumerate() {
         let g = Vector3::from(u.gimbal_axis);

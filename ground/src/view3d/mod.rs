@@ -1,6 +1,6 @@
 //! The 3-D view of the IACS platform (paper "Overview of the IACS Hardware", Figs 1–2): the brass
 //! hub with its two doughnut plates on the hemispherical air bearing and pedestal, the four VSCMGs
-//! in their pyramid (gimbal frames turned by γ, wheels by their spin angle), the eight thrusters
+//! at the rim (gimbal frames turned by γ, wheels by their spin angle), the eight thrusters
 //! with a plume while a valve is open, the body axes, the inertial floor grid, the ±tilt-limit
 //! cone and the lamp direction.
 //!

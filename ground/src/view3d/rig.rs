@@ -15,8 +15,8 @@ pub struct UnitGeometry {
     /// Transverse axis t₀ at γ = 0 (body), `[[vscmg]] transverse_axis_at_gamma0`; (s₀, t₀, g) is
     /// right-handed, and s(γ) = cos γ s₀ + sin γ t₀ (Schaub & Junkins, as `iacs.toml` says).
     pub transverse_axis_at_gamma0: [f64; 3],
-    /// Where the gimbal motor stands on the lower plate [m] (chosen: below the unit along +g,
-    /// so the pyramid's gimbal axes all meet the plate; the paper gives no mounting points).
+    /// Where the gimbal motor stands on the lower plate [m] (chosen: at the rim along the
+    /// horizontal part of g; the paper gives no mounting points).
     pub mount_point_m: [f64; 3],
 }
 
@@ -36,7 +36,7 @@ pub struct RigGeometry {
     /// Radius of the doughnut plates' outer edge [m]: paper "Overview": 32-in brass hub
     /// (radius 16 in = 0.4064 m, `[thrusters] rim_radius_m`).
     pub rim_radius_m: f64,
-    /// Radius of the central drum [m] (chosen: leaves room for the VSCMG pyramid around it).
+    /// Radius of the central drum [m] (chosen: leaves room for the VSCMGs around it).
     pub drum_radius_m: f64,
     /// Body-z of the drum's top and bottom [m] (chosen: the drum stands on the bearing's pole).
     pub drum_top_z_m: f64,
@@ -58,7 +58,8 @@ pub struct RigGeometry {
     pub thrusters: [ThrusterGeometry; 8],
 }
 
-/// 1/√3 and √(2/3): the classic pyramid's direction cosines (`iacs.toml` `[[vscmg]]`).
+/// 1/√3 and √(2/3): the spin axes' direction cosines at γ = 0 and at the 90° RW lock, 35.26° out of
+/// the horizontal (`iacs.toml` `[[vscmg]]`; the gimbal axes lie in the platform's plane).
 const C: f64 = 0.577_350_269_189_626;
 const S: f64 = 0.816_496_580_927_726;
 
@@ -114,10 +115,10 @@ impl Default for RigGeometry {
             bearing_radius_m: 0.12,
             floor_depth_m: 1.0,
             units: [
-                unit([-C, 0.0, S], [0.0, -1.0, 0.0], [S, 0.0, C]),
-                unit([0.0, -C, S], [1.0, 0.0, 0.0], [0.0, S, C]),
-                unit([C, 0.0, S], [0.0, 1.0, 0.0], [-S, 0.0, C]),
-                unit([0.0, C, S], [-1.0, 0.0, 0.0], [0.0, -S, C]),
+                unit([0.0, -1.0, 0.0], [C, 0.0, -S], [S, 0.0, C]),
+                unit([1.0, 0.0, 0.0], [0.0, C, -S], [0.0, S, C]),
+                unit([0.0, 1.0, 0.0], [-C, 0.0, -S], [-S, 0.0, C]),
+                unit([-1.0, 0.0, 0.0], [0.0, -C, -S], [0.0, -S, C]),
             ],
             thrusters: std::array::from_fn(thruster),
         }

@@ -85,7 +85,8 @@ impl GapBenchConfig {
 /// 1500 rpm: VSCMG then CMG set-point steps (gimbal motion, servo lag), then cycles of RW with a
 /// wheel bias (viscous friction, braking), RW with the wheels near zero (stiction, Stribeck,
 /// dead-zone) and thrusters (pulsed firing). Set-points, excitations and biases are drawn from
-/// `seed`. (CMG modes come first because RW mode locks the gimbals at 90°, 5° from the travel trip.)
+/// `seed`. (CMG modes come first because RW mode locks the gimbals at 90°, 5° from the travel trip;
+/// the flight software slews the gimbals there in VSCMG mode when the series asks for RW.)
 pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut steps = Vec::new();
@@ -98,6 +99,9 @@ pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
         frequency_hz: rng.random_range(0.1..0.35),
         duration_s: d,
     };
+    // No automatic momentum dumps: thruster firing inside the RW and CMG cycles would blur what
+    // each cycle excites (the series keeps the wheels inside their trips by its own design).
+    at(0.0, Command::SetAutoDump { enabled: false });
     at(0.0, Command::SetMode { mode: Mode::Vscmg, confirm: false });
     for dt in [0.5, 6.0, 12.0] {
         at(dt, target(&mut rng, 2.0, 12.0));

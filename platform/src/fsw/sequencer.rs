@@ -8,8 +8,8 @@
 //!   absorbed of the CM offset's gravity torque on the way); then the gimbals slewed together
 //!   from the lock to the operating angle in VSCMG mode (the cluster's symmetry makes a common
 //!   slew of a null-vector speed pattern momentum-free, so the slew is null motion of the VSCMG
-//!   steering; VSCMG because it keeps three-axis authority on the way: at the lock the pyramid's
-//!   gimbals give no z torque, at 0° its wheels give none); then the mode.
+//!   steering; VSCMG because it keeps three-axis authority on the way, the weights handing the
+//!   torque to whichever of wheels and gimbals is better placed at each angle); then the mode.
 //! - **Out of CMG or VSCMG** to RW or Idle: the gimbals slewed back to the lock in VSCMG mode,
 //!   then RW; to Idle, the null component of the wheel speeds brought to zero in RW, then Idle.
 //!

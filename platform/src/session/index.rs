@@ -1575,7 +1575,7 @@ mod tests {
             e
         };
         let e = err("attitud", 0.0, 1.0, 10);
-        assert!(e.contains("no field `attitud`") && e.contains("`seq`") && e.contains("`attitude`"), "{e}");
+        assert!(e.contains("no field `attitud`") && e.contains("in all") && e.contains("`attitude`"), "{e}");
         let e = err("attitude.euler", 0.0, 1.0, 10);
         assert!(e.contains("`attitude` has no `euler`") && e.contains("`attitude.euler_rad`"), "{e}");
         let e = err("attitude.euler_rad.3", 0.0, 1.0, 10);

@@ -18,8 +18,8 @@
 //!   growing as the CMG part becomes singular.
 //!
 //! `δ = det(D Dᵀ / h̄²)` is Schaub & Junkins' normalised singularity measure, `h̄² = mean_k (I_ws Ω)²`:
-//! it depends on the gimbal geometry only (1.33³ = 2.37 for the rig's pyramid at γ = 0 with equal
-//! wheel speeds, 0 at a singularity), so the same `λ₀, μ, μ_w` hold at any wheel speed. (Bedrossian
+//! it depends on the gimbal geometry only (for the rig's cluster with equal wheel speeds: 1.33³ = 2.37
+//! at γ = 0, 0.52 at the 28° CMG operating angle, 0 at a singularity), so the same `λ₀, μ, μ_w` hold at any wheel speed. (Bedrossian
 //! writes `λ = λ₀ exp(−μ det(D Dᵀ))` in absolute units; normalising by `h̄` is that law with the
 //! constants scaled to the wheel momentum.) The absolute measure `m = √det(D Dᵀ)` [(N m s)³] is
 //! reported for telemetry.

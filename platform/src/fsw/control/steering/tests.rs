@@ -22,10 +22,11 @@ fn i_ws() -> [f64; N_UNITS] {
 /// Table 2's CMG operating speed.
 const SPEED: f64 = 3000.0 * RPM_TO_RAD_S;
 
-/// An internal singularity of the rig's pyramid, inside the ±100° gimbal travel:
-/// γ = (90°, 0, −90°, 0) puts every transverse (output) axis in the body y-z plane, so the
-/// gimbals cannot make any torque about x.
-const SINGULAR: [f64; N_UNITS] = [FRAC_PI_2, 0.0, -FRAC_PI_2, 0.0];
+/// An internal singularity of the rig's cluster (assets/iacs.toml: gimbal axes in the platform's
+/// plane), inside the ±100° gimbal travel: units 1 and 3 at γ = atan √2 = 54.74° have their output
+/// axes vertical, and units 2 and 4 never torque about x, so the gimbals cannot make any torque
+/// about x.
+const SINGULAR: [f64; N_UNITS] = [0.955_316_618_124_509_3, 0.0, 0.955_316_618_124_509_3, 0.0];
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::from(a)
