@@ -143,18 +143,24 @@ fn each_interlock_trips_to_safe() {
            gimbal_deg = [90.0, 90.0, 90.0, 90.0]
            [[at]]
            t_s = 0.0
+           do = { command = "set_auto_dump", enabled = false }
+           [[at]]
+           t_s = 0.0
            do = { command = "set_mode", mode = "rw" }"#,
     );
-    // Gimbal travel: in CMG mode the same constant torque walks the gimbals to their limits.
+    // Gimbal travel: the CMG / VSCMG steering's soft limit (92°) keeps the gimbals inside the 95°
+    // trip in closed loop (tests/operations.rs), so the interlock is checked on the sensor path:
+    // gimbals held at 93° in thruster mode, where the potentiometer's 0.6° noise (Table 1)
+    // reads past 95° (3.3 sigma) within about a second.
     let travel = experiment(
         r#"name = "travel"
            duration_s = 60.0
            cm_offset_m = [2.0e-4, 0.0, 1.0e-4]
            [initial]
-           wheel_rpm = [2000.0, 2000.0, 2000.0, 2000.0]
+           gimbal_deg = [93.0, 93.0, 93.0, 93.0]
            [[at]]
            t_s = 0.0
-           do = { command = "set_mode", mode = "cmg" }"#,
+           do = { command = "set_mode", mode = "thrusters", confirm = true }"#,
     );
     // Low supply: tanks charged to 320 psi; holding a yaw offset against the CM offset empties them.
     let text = include_str!("../../assets/iacs.toml")
@@ -202,7 +208,8 @@ fn refused_transitions_leave_the_state_unchanged() {
         do = { command = "set_mode", mode = "rw" }
         "#;
     let refused = [
-        r#"do = { command = "set_mode", mode = "cmg" }"#,
+        r#"do = { command = "momentum_dump" }"#,
+        r#"do = { command = "cancel_sequence" }"#,
         r#"do = { command = "set_mode", mode = "thrusters" }"#,
         r#"do = { command = "set_mode", mode = "rw" }"#,
         r#"do = { command = "set_gains", gains = { gp = [6.3, 6.3, 11.0], gr = [5.0, 5.0, 8.0], gamma = 5.0 } }"#,

@@ -81,13 +81,13 @@ impl GapBenchConfig {
     }
 }
 
-/// A seeded command series. It starts with the gimbals at 0° and the wheels at a momentum-free
-/// 1500 rpm: VSCMG then CMG set-point steps (gimbal motion, servo lag), then cycles of RW with a
+/// A seeded command series. It starts with the gimbals at the CMG operating angle and the wheels
+/// at a momentum-free 1500 rpm: VSCMG then CMG set-point steps (gimbal motion, servo lag), then cycles of RW with a
 /// wheel bias (viscous friction, braking), RW with the wheels near zero (stiction, Stribeck,
 /// dead-zone) and thrusters (pulsed firing). Set-points, excitations and biases are drawn from
 /// `seed`. (CMG modes come first because RW mode locks the gimbals at 90°, 5° from the travel trip;
 /// the flight software slews the gimbals there in VSCMG mode when the series asks for RW.)
-pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
+pub fn command_series(seed: u64, duration_s: f64, operating_gimbal_deg: f64) -> (InitialState, Vec<Step>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut steps = Vec::new();
     let mut at = |t: f64, c: Command| steps.push(Step { t_s: t, command: c });
@@ -99,8 +99,9 @@ pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
         frequency_hz: rng.random_range(0.1..0.35),
         duration_s: d,
     };
-    // No automatic momentum dumps: thruster firing inside the RW and CMG cycles would blur what
-    // each cycle excites (the series keeps the wheels inside their trips by its own design).
+    // No automatic momentum dumps: their thruster firing inside the RW and CMG cycles gave null
+    // runs false positives (aero_drag, gyro_scale, inertia_error on a trial seed); the series keeps
+    // the wheels inside their trips by its own design, mostly.
     at(0.0, Command::SetAutoDump { enabled: false });
     at(0.0, Command::SetMode { mode: Mode::Vscmg, confirm: false });
     for dt in [0.5, 6.0, 12.0] {
@@ -134,7 +135,13 @@ pub fn command_series(seed: u64, duration_s: f64) -> (InitialState, Vec<Step>) {
         t += 16.0;
     }
     steps.retain(|s| s.t_s < duration_s);
-    let initial = InitialState { wheel_rpm: [1500.0; 4], ..InitialState::default() };
+    // The wheels in the cluster's momentum-free pattern (+, −, +, −), the gimbals at the CMG
+    // operating angle (assets/flight.toml [sequencer]), so VSCMG starts without a slew.
+    let initial = InitialState {
+        wheel_rpm: [1500.0, -1500.0, 1500.0, -1500.0],
+        gimbal_deg: [operating_gimbal_deg; 4],
+        ..InitialState::default()
+    };
     (initial, steps)
 }
 
@@ -147,7 +154,7 @@ pub fn record(
     duration_s: f64,
     name: &str,
 ) -> Result<Log> {
-    let (initial, steps) = command_series(series_seed, duration_s);
+    let (initial, steps) = command_series(series_seed, duration_s, flight.sequencer.operating_gimbal_deg);
     let exp = Experiment {
         name: name.to_string(),
         description: "gap-bench recording".into(),
@@ -160,8 +167,13 @@ pub fn record(
     };
     let mut frames = Vec::with_capacity((duration_s / flight.executive.period_s) as usize + 1);
     let mut obs = |t: &shared::telemetry::Telemetry| frames.push(*t);
-    run(&exp, flight, BatchOptions { out_dir: None, progress: false, observer: Some(&mut obs) })
+    let summary = run(&exp, flight, BatchOptions { out_dir: None, progress: false, observer: Some(&mut obs) })
         .with_context(|| format!("recording {name}"))?;
+    if std::env::var("GAP_DEBUG").is_ok() {
+        for e in &summary.events {
+            eprintln!("{name} {:8.3} {:?} {}", e.t_s, e.kind, e.message);
+        }
+    }
     Log::from_telemetry(name, &frames)
 }
 

@@ -6,7 +6,9 @@ use super::calibration::Calibration;
 use super::config::FlightConfig;
 use super::control::pwpm::Pwpm;
 use super::control::stabilizer::{Gains, attitude_error, control_torque, wheel_accel_for_torque};
-use super::control::steering::{actuator_axes, cmg_null_motion, cmg_steering, vscmg_null_motion, vscmg_steering};
+use super::control::steering::{
+    actuator_axes, cmg_null_motion, cmg_steering, travel_guard, vscmg_null_motion, vscmg_steering,
+};
 use super::control::wheel_servo::WheelAccelServo;
 use super::estimation::moi::{MoiEstimator, MoiSample};
 use super::estimation::{AttitudeEstimates, AttitudeEstimator, AttitudeSource as EstSource};
@@ -693,7 +695,12 @@ impl FlightSoftware {
                         Some(_) => (self.cfg.modes.slew_gain_per_s, seq.slew_rate_deg_s * DEG_TO_RAD),
                         None => (seq.null_motion_gain_per_s, seq.null_motion_max_deg_s * DEG_TO_RAD),
                     };
-                    let pref = m.gimbal_angle_rad.map(|g| gain * (home - g));
+                    // (towards where the gimbals will be after the servo lag, as in `rw_gimbals`)
+                    let lead = self.cfg.nominal_rig.gimbal_servo.time_constant_s;
+                    let target = guidance.gimbal_target_rad.unwrap_or(home);
+                    let pref: [f64; N_UNITS] = std::array::from_fn(|k| {
+                        gain * (target - m.gimbal_angle_rad[k] - lead[k] * m.gimbal_rate_rad_s[k])
+                    });
                     let rate_max = sc.max_gimbal_rate_rad_s();
                     if mode == Mode::Cmg {
                         let s = cmg_steering(sc, &demand, &a_t, &self.i_ws, w);
@@ -711,6 +718,15 @@ impl FlightSoftware {
                         singularity = s.singularity;
                     }
                 }
+                let sc = &self.cfg.control.steering;
+                c.gimbal_rate_rad_s = travel_guard(
+                    &c.gimbal_rate_rad_s,
+                    &m.gimbal_angle_rad,
+                    &m.gimbal_rate_rad_s,
+                    &self.cfg.nominal_rig.gimbal_servo.time_constant_s,
+                    sc.soft_travel_limit_deg * DEG_TO_RAD,
+                    self.cfg.modes.slew_gain_per_s,
+                );
                 c.wheel_torque_n_m = self.servo.step(&c.wheel_accel_rad_s2, &m.wheel_speed_rad_s).torque_nm;
             }
             Mode::Thrusters => {
@@ -738,9 +754,14 @@ impl FlightSoftware {
         }
         let (target, max) = (mc.rw_lock_angle_deg * DEG_TO_RAD, mc.slew_max_rate_deg_s * DEG_TO_RAD);
         let mut done = true;
+        let lead = self.cfg.nominal_rig.gimbal_servo.time_constant_s;
         for k in 0..N_UNITS {
             let err = target - m.gimbal_angle_rad[k];
-            c.gimbal_rate_rad_s[k] = (mc.slew_gain_per_s * err).clamp(-max, max);
+            // Aim at where the gimbal will be once the servo's lag (Fig. 7's τ) has played out, so
+            // the slew stops at the lock instead of overshooting by τ times the slew rate (6.6° at
+            // 10°/s, more than the 5° between the lock and the travel trip).
+            let ahead = err - lead[k] * m.gimbal_rate_rad_s[k];
+            c.gimbal_rate_rad_s[k] = (mc.slew_gain_per_s * ahead).clamp(-max, max);
             done &= err.abs() <= mc.lock_tolerance_deg * DEG_TO_RAD
                 && m.gimbal_rate_rad_s[k].abs() <= mc.lock_rate_tolerance_deg_s * DEG_TO_RAD;
         }

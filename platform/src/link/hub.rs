@@ -319,7 +319,13 @@ impl Hub {
                     // A sequence towards the mode (spin-up, gimbal slew, spin-down) is the
                     // mode coming about: it flies another mode meanwhile (RW while the wheels
                     // spin up for CMG) and may take longer than the completion timeout.
-                    let sequencing = t.sequence.target == Some(mode) && t.sequence.phase != SequencePhase::None;
+                    // A momentum dump inside the sequence (the trim after a spin-up) reports the
+                    // mode it flies as its target, not the sequence's: it counts as on the way.
+                    let sequencing = match t.sequence.phase {
+                        SequencePhase::None => false,
+                        SequencePhase::MomentumDump => true,
+                        _ => t.sequence.target == Some(mode),
+                    };
                     if sequencing {
                         let left = t.sequence.time_left_s.max(0.0);
                         let until = t.t_s + left + self.cfg.completion_timeout_s;

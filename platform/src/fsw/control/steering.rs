@@ -57,6 +57,9 @@ pub struct SteeringConfig {
     pub vscmg_gimbal_weight: f64,
     /// `μ_w`: how fast the wheel weight falls away from a singularity, on `δ` (dimensionless).
     pub vscmg_mu: f64,
+    /// Soft travel limit [deg]: no gimbal-rate command may carry a gimbal past it
+    /// ([`travel_guard`]), inside the interlock's trip.
+    pub soft_travel_limit_deg: f64,
 }
 
 impl SteeringConfig {
@@ -67,6 +70,7 @@ impl SteeringConfig {
             ("sr_lambda0", self.sr_lambda0),
             ("vscmg_wheel_weight0", self.vscmg_wheel_weight0),
             ("vscmg_gimbal_weight", self.vscmg_gimbal_weight),
+            ("soft_travel_limit_deg", self.soft_travel_limit_deg),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -321,6 +325,27 @@ pub fn vscmg_null_motion(
     let biggest = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let scale = if biggest > max_gimbal { max_gimbal / biggest } else { 1.0 };
     (g.map(|v| v * scale), std::array::from_fn(|k| x[k + N_UNITS] * a_max * scale))
+}
+
+/// The travel limit in the steering law: each gimbal-rate command is cut so that the gimbal,
+/// where it will be once the servo lag `lag_s` [s] has played out (`γ + τ γ̇`), approaches the soft
+/// limit `limit` [rad] no faster than `gain` [1/s] times its distance to it. Commands away from the
+/// limit pass unchanged. The torque a cut command would have made is lost: the travel interlock
+/// would otherwise trip, which loses all of it.
+pub fn travel_guard(
+    rate: &[f64; N_UNITS],
+    gamma: &[f64; N_UNITS],
+    gamma_dot: &[f64; N_UNITS],
+    lag_s: &[f64; N_UNITS],
+    limit: f64,
+    gain: f64,
+) -> [f64; N_UNITS] {
+    std::array::from_fn(|k| {
+        let ahead = gamma[k] + lag_s[k] * gamma_dot[k];
+        let up = (gain * (limit - ahead)).max(0.0);
+        let down = (gain * (-limit - ahead)).min(0.0);
+        if !(ahead.is_finite() && rate[k].is_finite()) { 0.0 } else { rate[k].clamp(down, up) }
+    })
 }
 
 /// `v` scaled down together so that no element exceeds `max` in size.

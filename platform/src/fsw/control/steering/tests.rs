@@ -333,3 +333,21 @@ fn null_motion_makes_no_torque_and_moves_the_gimbals_home() {
     assert!(torque.norm() < 1e-12);
     assert!(g.iter().zip(&pref).map(|(a, b)| a * b).sum::<f64>() > 0.0);
 }
+
+/// The travel guard cuts only commands that would carry a gimbal (lag included) past the soft limit.
+#[test]
+fn travel_guard_stops_gimbals_at_the_soft_limit() {
+    let limit = 92f64.to_radians();
+    let lag = [0.66; 4];
+    let gamma = [91f64.to_radians(), 0.0, -91f64.to_radians(), 89f64.to_radians()];
+    let gamma_dot = [0.1, 0.0, -0.1, 0.0];
+    let rate = [0.2, 0.2, -0.2, -0.2];
+    let g = travel_guard(&rate, &gamma, &gamma_dot, &lag, limit, 1.0);
+    println!("guarded rates {g:?}");
+    assert_eq!(g[0], 0.0, "91° moving out at 5.7°/s will pass 92°: no further outward command");
+    assert_eq!(g[1], 0.2, "far from the limit: unchanged");
+    assert_eq!(g[2], 0.0, "the same on the negative side");
+    assert_eq!(g[3], -0.2, "a command away from the limit passes");
+    let g = travel_guard(&[0.2; 4], &[88f64.to_radians(); 4], &[0.0; 4], &lag, limit, 1.0);
+    assert!((g[0] - 4f64.to_radians()).abs() < 1e-12, "approach at gain times the distance: {g:?}");
+}
