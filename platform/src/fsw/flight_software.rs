@@ -412,7 +412,13 @@ impl FlightSoftware {
             Plan::Slew(angle, then) => {
                 let secs = self.sequencer.start_slew(angle, then, w, &x.gamma_rad, x.t_s);
                 let more = if then == AfterSlew::SpinDown { ", then spinning the wheels down" } else { "" };
-                (secs, format!("slewing the gimbals to {:.0}° in VSCMG mode{more}", angle / DEG_TO_RAD))
+                // Out of CMG / VSCMG to the lock: dump the momentum the cluster holds first (the
+                // slew would hand it to the wheels); without gas, slew with it.
+                let dump = in_cluster_mode
+                    && angle == lock
+                    && self.start_dump(Mode::Vscmg, x.t_s, x.supply_pressure_pa).is_ok();
+                let first = if dump { "dumping momentum, then " } else { "" };
+                (secs, format!("{first}slewing the gimbals to {:.0}° in VSCMG mode{more}", angle / DEG_TO_RAD))
             }
             Plan::SpinDown => {
                 let secs = self.sequencer.start_spin_down(&self.null_lock, w, &x.gamma_rad);
@@ -432,10 +438,15 @@ impl FlightSoftware {
         self.servo.reset();
         self.pwpm.reset();
         self.pulse = None;
-        self.momentum.cancel();
+        // CMG ↔ VSCMG keeps the operating point (hold speeds) and any dump towards it.
+        let within_cluster = matches!(self.last_mode, Mode::Cmg | Mode::Vscmg) && matches!(mode, Mode::Cmg | Mode::Vscmg);
+        if !within_cluster {
+            self.momentum.cancel();
+        }
         match mode {
             Mode::Rw => {}
             Mode::MoiId => self.moi_t0_s = m.t_s,
+            Mode::Cmg | Mode::Vscmg if within_cluster => {}
             Mode::Cmg | Mode::Vscmg => {
                 self.hold_speed = m.wheel_speed_rad_s;
                 self.rw_locked = false;

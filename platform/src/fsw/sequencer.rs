@@ -121,8 +121,9 @@ enum Phase {
     SpinUp { then: Mode },
     /// RW: a momentum dump to the exact speed pattern (the flight software flies it).
     Trim { then: Mode, started: bool },
-    /// VSCMG: gimbals to `to` by null motion at the slew rate; given up at `t_end_s`.
-    Slew { to: f64, then: AfterSlew, t_end_s: f64 },
+    /// VSCMG: gimbals to `to` by null motion at the slew rate, once any momentum dump is over;
+    /// given up at `t_end_s` (set when the slew starts).
+    Slew { to: f64, then: AfterSlew, t_end_s: Option<f64> },
     /// RW: the null component ramped to zero, then Idle.
     SpinDown,
 }
@@ -230,12 +231,14 @@ impl Sequencer {
         self.time_left_s
     }
 
-    /// Starts a slew of the gimbals to `to` [rad] in VSCMG mode, then `then`.
+    /// Starts a slew of the gimbals to `to` [rad] in VSCMG mode (after any momentum dump the
+    /// flight software has started), then `then`.
     pub fn start_slew(&mut self, to: f64, then: AfterSlew, wheel_speed: &[f64; N_UNITS], gamma: &[f64; N_UNITS], t_s: f64) -> f64 {
         self.slew_span = max_distance(gamma, to);
         let secs = self.slew_span / self.slew_rate();
         self.pattern_goal = *wheel_speed;
-        self.phase = Some(Phase::Slew { to, then, t_end_s: t_s + secs + self.cfg.slew_margin_s });
+        let _ = t_s;
+        self.phase = Some(Phase::Slew { to, then, t_end_s: None });
         self.progress = 0.0;
         self.time_left_s = secs;
         secs
@@ -349,13 +352,27 @@ impl Sequencer {
                 }
                 let home = self.cfg.operating_gimbal_rad();
                 self.slew_span = max_distance(gamma, home);
-                let t_end_s = t_s + self.slew_span / slew + self.cfg.slew_margin_s;
-                self.phase = Some(Phase::Slew { to: home, then: AfterSlew::Mode(then), t_end_s });
+                self.phase = Some(Phase::Slew { to: home, then: AfterSlew::Mode(then), t_end_s: None });
                 self.progress = 0.0;
                 Guidance { request: Some(Mode::Vscmg), ..Guidance::default() }
             }
             Phase::Slew { to, then, t_end_s } => {
                 let left = max_distance(gamma, to);
+                if dumping {
+                    // A dump first (out of CMG): the cluster must hold no momentum of the
+                    // platform's when its gimbals swing, or the wheels take it up.
+                    self.time_left_s = left / slew;
+                    return Guidance::default();
+                }
+                let t_end_s = match t_end_s {
+                    Some(t) => t,
+                    None => {
+                        self.slew_span = left;
+                        let t = t_s + left / slew + self.cfg.slew_margin_s;
+                        self.phase = Some(Phase::Slew { to, then, t_end_s: Some(t) });
+                        t
+                    }
+                };
                 self.progress = if self.slew_span > 0.0 { 1.0 - left / self.slew_span } else { 1.0 };
                 self.time_left_s = left / slew;
                 let mut g = Guidance { gimbal_target_rad: Some(to), ..Guidance::default() };
