@@ -1,15 +1,10 @@
 #!/usr/bin/env bash
-# Builds the ground station's web bundle into target/web/ (served by `platform serve --web`).
-# Needs: rustup target wasm32-unknown-unknown, and wasm-bindgen-cli at the wasm-bindgen version
-# in Cargo.lock (`cargo install wasm-bindgen-cli --version X`; trunk does not build here).
+# Builds the ground station's web bundle into target/web/ (served by `platform serve --web`),
+# installing the wasm target and wasm-bindgen-cli first if they are missing (scripts/provision.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-want=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"/\1/p')
-have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
-if [ "$have" != "$want" ]; then
-  echo "wasm-bindgen-cli $want is needed (found: ${have:-none}): cargo install wasm-bindgen-cli --version $want" >&2
-  exit 2
-fi
+. scripts/provision.sh
+provision_wasm_tools
 cargo build -p ground --lib --target wasm32-unknown-unknown --profile wasm
 mkdir -p target/web
 wasm-bindgen --target web --no-typescript --remove-name-section --out-dir target/web --out-name ground \

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the web ground station and starts the platform serving it: open http://127.0.0.1:8080/
+# Builds the web ground station (installing the wasm target and wasm-bindgen-cli on first use) and
+# starts the platform serving it: open http://127.0.0.1:8080/ (extra arguments go to `platform serve`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/build-web.sh

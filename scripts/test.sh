@@ -1,8 +1,14 @@
 #!/usr/bin/env bash
 # The project's tests: the workspace's unit, integration and end-to-end tests (wgpu on the
-# software Vulkan adapter), then the real-browser test of the web ground station.
+# software Vulkan adapter), then the real-browser test of the web ground station. Installs what
+# they need first (scripts/provision.sh): Debian's mesa-vulkan-drivers, chromium and npm (apt-get,
+# as root or with sudo; otherwise it stops with the command to run), the wasm32 target and
+# wasm-bindgen-cli (into .tools/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/provision.sh
+provision_test_packages
+provision_wasm_tools
 cargo test --workspace
 # `cargo test` has built both binaries (target/debug/platform, target/debug/ground).
 ./scripts/build-web.sh

@@ -4,8 +4,9 @@
 //!
 //! Snapshots: written when missing or when `UPDATE_SNAPSHOTS=1`; otherwise a pixel fails when any
 //! channel differs by more than [`PIXEL_THRESHOLD`], and the image fails when more than
-//! [`MAX_FAILED_FRACTION`] of its pixels do. Every test skips (prints why, passes) only when wgpu
-//! finds no adapter at all.
+//! [`MAX_FAILED_FRACTION`] of its pixels do. With no adapter a test fails, saying what to install
+//! (`scripts/test.sh` installs Mesa's lavapipe); `IACS_SKIP_GPU_TESTS=1` makes it skip instead
+//! (prints SKIPPED and passes), for machines that cannot have one.
 
 use ground::view3d::{Offscreen, OrbitCamera, RigGeometry, Scene, View3d, available_adapters, render_offscreen};
 use std::collections::HashSet;
@@ -20,11 +21,25 @@ const PIXEL_THRESHOLD: u8 = 24;
 /// this leaves room for a different rasteriser's edge pixels).
 const MAX_FAILED_FRACTION: f64 = 0.01;
 
-/// An off-screen renderer, or `None` (after saying why) when no adapter exists at all.
+/// True when `backends` has no adapter and `IACS_SKIP_GPU_TESTS=1` asks to skip; with no adapter
+/// and no opt-out the test fails, naming what to install.
+fn no_adapter(backends: wgpu::Backends, what: &str) -> bool {
+    if !available_adapters(backends).is_empty() {
+        return false;
+    }
+    if std::env::var("IACS_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+        println!("SKIPPED (IACS_SKIP_GPU_TESTS=1): wgpu finds no adapter{what}");
+        return true;
+    }
+    panic!(
+        "wgpu finds no adapter{what}: install Debian's mesa-vulkan-drivers (lavapipe; scripts/test.sh does), \
+         or set IACS_SKIP_GPU_TESTS=1 to skip the rendering tests"
+    );
+}
+
+/// An off-screen renderer, or `None` when there is no adapter and the skip was asked for.
 fn offscreen() -> Option<Offscreen> {
-    let adapters = available_adapters(wgpu::Backends::all());
-    if adapters.is_empty() {
-        println!("SKIPPED: wgpu finds no adapter at all (install mesa-vulkan-drivers for lavapipe)");
+    if no_adapter(wgpu::Backends::all(), "") {
         return None;
     }
     match Offscreen::new() {
@@ -194,8 +209,7 @@ fn renders_level_rolled_and_firing_frames() {
 /// wgpu's GL backend is what a browser's WebGL2 gets: the same frames must come out of it.
 #[test]
 fn gl_backend_draws_the_same_frames() {
-    if available_adapters(wgpu::Backends::GL).is_empty() {
-        println!("SKIPPED: no GL adapter here (EGL/Mesa missing); the WebGL2 path is not exercised");
+    if no_adapter(wgpu::Backends::GL, " for GL (EGL/Mesa)") {
         return;
     }
     let mut o = Offscreen::with_backends(wgpu::Backends::GL).expect("GL off-screen renderer");
@@ -237,8 +251,7 @@ fn spinning_wheels_and_orbiting_camera_change_the_frame() {
 
 #[test]
 fn render_offscreen_frame_time_at_1280x720() {
-    if available_adapters(wgpu::Backends::all()).is_empty() {
-        println!("SKIPPED: wgpu finds no adapter at all (install mesa-vulkan-drivers for lavapipe)");
+    if no_adapter(wgpu::Backends::all(), "") {
         return;
     }
     let (scene, cam) = (firing(), OrbitCamera::default());
@@ -286,8 +299,7 @@ fn bad_sizes_are_refused() {
 #[test]
 fn widget_draws_in_egui_and_the_camera_follows_the_mouse() {
     use egui_kittest::kittest::Queryable;
-    if available_adapters(wgpu::Backends::all()).is_empty() {
-        println!("SKIPPED: wgpu finds no adapter at all (install mesa-vulkan-drivers for lavapipe)");
+    if no_adapter(wgpu::Backends::all(), "") {
         return;
     }
     let rs = egui_kittest::wgpu::create_render_state(

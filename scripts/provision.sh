@@ -1,0 +1,45 @@
+# Sourced by run.sh, test.sh and build-web.sh: installs what the build and the tests need, each
+# into a place this project controls or through the system's package manager, saying what it does.
+
+# The wasm32 target (rustup) and wasm-bindgen-cli at the wasm-bindgen version in Cargo.lock, the
+# latter into .tools/ (cargo install --root; ~5 minutes on 2 cores, once).
+provision_wasm_tools() {
+  local want have
+  want=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"/\1/p')
+  if ! rustup target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
+    echo "== installing the wasm32-unknown-unknown target (rustup target add)"
+    rustup target add wasm32-unknown-unknown
+  fi
+  export PATH="$PWD/.tools/bin:$PATH"
+  have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
+  if [ "$have" != "$want" ]; then
+    echo "== installing wasm-bindgen-cli $want into .tools/ (found: ${have:-none}; cargo install, about 5 minutes on 2 cores, once)"
+    cargo install wasm-bindgen-cli --version "$want" --root "$PWD/.tools"
+  fi
+}
+
+# Debian packages the tests need: Mesa's lavapipe (software Vulkan for the wgpu tests) and
+# Chromium (the browser test). Installed with apt-get as root or with passwordless sudo; otherwise
+# stops at once with the one command to run.
+provision_test_packages() {
+  local missing=()
+  compgen -G "/usr/share/vulkan/icd.d/lvp_icd*.json" >/dev/null || missing+=(mesa-vulkan-drivers)
+  command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+  command -v npm >/dev/null 2>&1 || missing+=(npm)
+  [ ${#missing[@]} -eq 0 ] && return 0
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then
+    if sudo -n true 2>/dev/null; then sudo="sudo"; else
+      echo "missing Debian packages: ${missing[*]}. Run: sudo apt-get install -y ${missing[*]}" >&2
+      exit 2
+    fi
+  fi
+  if ! command -v apt-get >/dev/null 2>&1; then
+    echo "missing packages: ${missing[*]} (no apt-get here: install them with this system's package manager)" >&2
+    exit 2
+  fi
+  echo "== installing Debian packages: ${missing[*]} (apt-get)"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
+}
