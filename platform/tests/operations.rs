@@ -66,18 +66,6 @@ fn fly(mode: Mode, duration_s: f64) -> Figures {
         if t.t_s < 1.0 {
             return;
         }
-        if std::env::var("OPS_DEBUG").is_ok() && (t.t_s * 200.0).round() as u64 % 200 == 0 && t.t_s < 80.0 {
-            println!(
-                "t {:.0} mode {:?} phase {:?} gamma {:?} w {:?} err {:.2} gd {:?}",
-                t.t_s,
-                t.mode,
-                t.sequence.phase,
-                t.gamma_rad.map(|g| (g.to_degrees() * 10.0).round() / 10.0),
-                t.wheel_speed_rad_s.map(|w| (w * 30.0 / std::f64::consts::PI).round()),
-                error_deg(t),
-                t.commands.gimbal_rate_rad_s.map(|g| (g.to_degrees() * 100.0).round() / 100.0)
-            );
-        }
         if t.mode == mode && t.sequence.phase == SequencePhase::None {
             reached_s.get_or_insert(t.t_s - 1.0);
         }

@@ -169,7 +169,8 @@ pub fn record(
     let mut obs = |t: &shared::telemetry::Telemetry| frames.push(*t);
     let summary = run(&exp, flight, BatchOptions { out_dir: None, progress: false, observer: Some(&mut obs) })
         .with_context(|| format!("recording {name}"))?;
-    if std::env::var("GAP_DEBUG").is_ok() {
+    // IACS_GAP_BENCH_EVENTS=1 prints each recording's events (mode changes, trips, dumps).
+    if std::env::var("IACS_GAP_BENCH_EVENTS").is_ok_and(|v| v == "1") {
         for e in &summary.events {
             eprintln!("{name} {:8.3} {:?} {}", e.t_s, e.kind, e.message);
         }

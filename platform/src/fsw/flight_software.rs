@@ -353,7 +353,11 @@ impl FlightSoftware {
             report.events.push(Event {
                 t_s: x.t_s,
                 kind: EventKind::ModeChange,
-                message: format!("sequence to {} cancelled: staying in {} mode", was.map_or("", |m| m.name()), from.name()),
+                message: format!(
+                    "sequence to {} cancelled: staying in {} mode",
+                    was.map_or("", |m| m.name()),
+                    from.name()
+                ),
             });
             return Ok(());
         }
@@ -407,7 +411,13 @@ impl FlightSoftware {
             Plan::SpinUp => {
                 let secs = self.sequencer.start_spin_up(to, &self.null_lock, w, &x.gamma_rad);
                 let rpm = sc.operating_speed_rad_s(to).unwrap_or(0.0) / RPM_TO_RAD_S;
-                (secs, format!("spinning the wheels up to {rpm:.0} rpm in RW mode, trimming, then slewing the gimbals to {:.0}°", sc.operating_gimbal_deg))
+                (
+                    secs,
+                    format!(
+                        "spinning the wheels up to {rpm:.0} rpm in RW mode, trimming, then slewing the gimbals to {:.0}°",
+                        sc.operating_gimbal_deg
+                    ),
+                )
             }
             Plan::Slew(angle, then) => {
                 let secs = self.sequencer.start_slew(angle, then, w, &x.gamma_rad, x.t_s);
@@ -439,7 +449,8 @@ impl FlightSoftware {
         self.pwpm.reset();
         self.pulse = None;
         // CMG ↔ VSCMG keeps the operating point (hold speeds) and any dump towards it.
-        let within_cluster = matches!(self.last_mode, Mode::Cmg | Mode::Vscmg) && matches!(mode, Mode::Cmg | Mode::Vscmg);
+        let within_cluster =
+            matches!(self.last_mode, Mode::Cmg | Mode::Vscmg) && matches!(mode, Mode::Cmg | Mode::Vscmg);
         if !within_cluster {
             self.momentum.cancel();
         }

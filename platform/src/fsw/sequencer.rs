@@ -100,7 +100,7 @@ impl SequencerConfig {
 /// (the sign of `n` is fixed so its largest component is positive).
 pub fn null_pattern(n: &Vector4<f64>, speed: f64) -> [f64; N_UNITS] {
     let big = n.amax();
-    if !(big > 0.0) {
+    if big.is_nan() || big <= 0.0 {
         return [0.0; N_UNITS];
     }
     std::array::from_fn(|k| n[k] / big * speed)
@@ -233,7 +233,14 @@ impl Sequencer {
 
     /// Starts a slew of the gimbals to `to` [rad] in VSCMG mode (after any momentum dump the
     /// flight software has started), then `then`.
-    pub fn start_slew(&mut self, to: f64, then: AfterSlew, wheel_speed: &[f64; N_UNITS], gamma: &[f64; N_UNITS], t_s: f64) -> f64 {
+    pub fn start_slew(
+        &mut self,
+        to: f64,
+        then: AfterSlew,
+        wheel_speed: &[f64; N_UNITS],
+        gamma: &[f64; N_UNITS],
+        t_s: f64,
+    ) -> f64 {
         self.slew_span = max_distance(gamma, to);
         let secs = self.slew_span / self.slew_rate();
         self.pattern_goal = *wheel_speed;

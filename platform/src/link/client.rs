@@ -397,10 +397,10 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                         >= REPLAY_STATE_PERIOD_S - REPLAY_TICK_MS as f64 / 1000.0;
                     // The state follows every batch of frames, so the position a client shows
                     // is that of the frame it shows; and at least every period besides.
-                    if sent_frames || due || was_playing != r.is_playing() {
-                        if c.tx.try_send(r.current_state()).is_ok() {
-                            c.replay_state_sent = Instant::now();
-                        }
+                    if (sent_frames || due || was_playing != r.is_playing())
+                        && c.tx.try_send(r.current_state()).is_ok()
+                    {
+                        c.replay_state_sent = Instant::now();
                     }
                 }
             }
