@@ -219,11 +219,15 @@ impl FlightSoftware {
             dt,
         );
         if let Some(pattern) = guidance.trim_to
-            && let Err(reason) = self.start_dump_to(
-                OperatingPoint { wheel_speed_rad_s: pattern, gimbal_rad: None },
-                m.t_s,
-                m.supply_pressure_pa,
-            )
+            && let Err(reason) = if self.momentum.auto_dump() {
+                self.start_dump_to(
+                    OperatingPoint { wheel_speed_rad_s: pattern, gimbal_rad: None },
+                    m.t_s,
+                    m.supply_pressure_pa,
+                )
+            } else {
+                Err("automatic dumps are off (set_auto_dump)".to_string())
+            }
         {
             // No gas: slew with what the wheels hold; the steering and later dumps cope.
             report.events.push(Event { t_s: m.t_s, kind: EventKind::Info, message: format!("trim skipped: {reason}") });
@@ -426,6 +430,7 @@ impl FlightSoftware {
                 // slew would hand it to the wheels); without gas, slew with it.
                 let dump = in_cluster_mode
                     && angle == lock
+                    && self.momentum.auto_dump()
                     && self.start_dump(Mode::Vscmg, x.t_s, x.supply_pressure_pa).is_ok();
                 let first = if dump { "dumping momentum, then " } else { "" };
                 (secs, format!("{first}slewing the gimbals to {:.0}° in VSCMG mode{more}", angle / DEG_TO_RAD))

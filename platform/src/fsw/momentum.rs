@@ -124,6 +124,11 @@ impl MomentumManager {
         self.auto_dump = on;
     }
 
+    /// Automatic dumps on: also the dumps the mode sequencer makes by itself (trims).
+    pub fn auto_dump(&self) -> bool {
+        self.auto_dump
+    }
+
     pub fn is_dumping(&self) -> bool {
         self.dump.is_some()
     }
