@@ -93,6 +93,14 @@ pub struct FlightConfig {
     pub thruster_gains: Gains,
 }
 
+/// Every `(key, value)` finite and > 0, or an error naming `section.key` and the value.
+pub fn all_positive(section: &str, pairs: &[(&str, f64)]) -> Result<(), String> {
+    match pairs.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        Some((key, v)) => Err(format!("{section}.{key} must be finite and > 0, got {v}")),
+        None => Ok(()),
+    }
+}
+
 fn check(key: &str, v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{key} must be positive, got {v}")) }
 }

@@ -42,25 +42,23 @@ pub struct MomentumConfig {
 
 impl MomentumConfig {
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("dump_wheel_margin_rpm", self.dump_wheel_margin_rpm),
-            ("dump_gimbal_margin_deg", self.dump_gimbal_margin_deg),
-            ("dump_gimbal_excursion_deg", self.dump_gimbal_excursion_deg),
-            ("dump_wheel_gain_per_s", self.dump_wheel_gain_per_s),
-            ("dump_wheel_max_accel_rad_s2", self.dump_wheel_max_accel_rad_s2),
-            ("dump_gimbal_gain_per_s", self.dump_gimbal_gain_per_s),
-            ("dump_gimbal_max_rate_deg_s", self.dump_gimbal_max_rate_deg_s),
-            ("dump_done_rpm", self.dump_done_rpm),
-            ("dump_done_deg", self.dump_done_deg),
-            ("dump_timeout_s", self.dump_timeout_s),
-            ("rate_filter_s", self.rate_filter_s),
-            ("excursion_filter_s", self.excursion_filter_s),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("momentum.{key} must be finite and > 0, got {v}"));
-            }
-        }
+        super::config::all_positive(
+            "momentum",
+            &[
+                ("dump_wheel_margin_rpm", self.dump_wheel_margin_rpm),
+                ("dump_gimbal_margin_deg", self.dump_gimbal_margin_deg),
+                ("dump_gimbal_excursion_deg", self.dump_gimbal_excursion_deg),
+                ("dump_wheel_gain_per_s", self.dump_wheel_gain_per_s),
+                ("dump_wheel_max_accel_rad_s2", self.dump_wheel_max_accel_rad_s2),
+                ("dump_gimbal_gain_per_s", self.dump_gimbal_gain_per_s),
+                ("dump_gimbal_max_rate_deg_s", self.dump_gimbal_max_rate_deg_s),
+                ("dump_done_rpm", self.dump_done_rpm),
+                ("dump_done_deg", self.dump_done_deg),
+                ("dump_timeout_s", self.dump_timeout_s),
+                ("rate_filter_s", self.rate_filter_s),
+                ("excursion_filter_s", self.excursion_filter_s),
+            ],
+        )?;
         Ok(())
     }
 }

@@ -50,22 +50,20 @@ pub struct SequencerConfig {
 
 impl SequencerConfig {
     pub fn validate(&self, overspeed_rpm: f64, travel_trip_deg: f64) -> Result<(), String> {
-        let positive = [
-            ("cmg_wheel_rpm", self.cmg_wheel_rpm),
-            ("vscmg_wheel_rpm", self.vscmg_wheel_rpm),
-            ("spin_rate_rpm_s", self.spin_rate_rpm_s),
-            ("speed_tolerance_rpm", self.speed_tolerance_rpm),
-            ("slew_rate_deg_s", self.slew_rate_deg_s),
-            ("gimbal_tolerance_deg", self.gimbal_tolerance_deg),
-            ("slew_margin_s", self.slew_margin_s),
-            ("null_motion_gain_per_s", self.null_motion_gain_per_s),
-            ("null_motion_max_deg_s", self.null_motion_max_deg_s),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("sequencer.{key} must be finite and > 0, got {v}"));
-            }
-        }
+        super::config::all_positive(
+            "sequencer",
+            &[
+                ("cmg_wheel_rpm", self.cmg_wheel_rpm),
+                ("vscmg_wheel_rpm", self.vscmg_wheel_rpm),
+                ("spin_rate_rpm_s", self.spin_rate_rpm_s),
+                ("speed_tolerance_rpm", self.speed_tolerance_rpm),
+                ("slew_rate_deg_s", self.slew_rate_deg_s),
+                ("gimbal_tolerance_deg", self.gimbal_tolerance_deg),
+                ("slew_margin_s", self.slew_margin_s),
+                ("null_motion_gain_per_s", self.null_motion_gain_per_s),
+                ("null_motion_max_deg_s", self.null_motion_max_deg_s),
+            ],
+        )?;
         for (key, v) in [("cmg_wheel_rpm", self.cmg_wheel_rpm), ("vscmg_wheel_rpm", self.vscmg_wheel_rpm)] {
             if v >= overspeed_rpm {
                 return Err(format!(
