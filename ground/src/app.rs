@@ -39,6 +39,11 @@ const MAX_SENT_LOG: usize = 4096;
 /// Most wheel-angle step integrated between two frames [s]: a longer gap (pause, reconnect,
 /// seek) would spin the drawn wheels by an arbitrary angle.
 const MAX_WHEEL_STEP_S: f64 = 0.5;
+/// The platform history is asked for this long after an ack [s] (acks of one command come in a
+/// burst: one request covers them) ...
+const HISTORY_AFTER_ACK_S: f64 = 0.3;
+/// ... and at least this often [s] (other operators' commands).
+const HISTORY_PERIOD_S: f64 = 5.0;
 
 /// A hazardous command waiting for the operator's confirmation.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +118,27 @@ struct PlotControls {
     paused_at_s: Option<f64>,
     /// Which of the plots are shown.
     shown: [bool; plots::N_GROUPS],
+    /// Fewer, larger plots: only the essentials (attitude, wheel speeds, gimbal angles, tilt),
+    /// each taller.
+    large: bool,
+}
+
+/// What one plot drew in the last frame, for tests (kittest and the browser): whether it was
+/// blank, and the largest time step a drawn line took (a line bridging a seek would show here).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PlotStat {
+    pub slug: String,
+    /// Points drawn, all lines.
+    pub points: usize,
+    /// Span of the drawn points [s], if any.
+    pub t_min: Option<f64>,
+    pub t_max: Option<f64>,
+    /// The window shown [s].
+    pub window: [f64; 2],
+    /// Largest time step within one drawn line segment [s].
+    pub max_step_s: f64,
+    /// Line segments drawn (gaps break a line into segments).
+    pub segments: usize,
 }
 
 /// Replay controls being dragged (sent when let go, so a drag is one message).
@@ -152,6 +178,12 @@ pub struct GroundApp {
     /// A notice from the app itself (not the platform), e.g. "not connected".
     notice: Option<String>,
     styled: bool,
+    /// When the platform history is to be asked for again [s of the app's clock]: soon after
+    /// every ack, and every [`HISTORY_PERIOD_S`] anyway, so it is current without a click.
+    history_due_s: Option<f64>,
+    last_history_s: f64,
+    /// The plots as drawn in the last frame.
+    plot_stats: Vec<PlotStat>,
 }
 
 impl GroundApp {
@@ -194,7 +226,7 @@ impl GroundApp {
             pending: None,
             forms: Forms::default(),
             // 60 s: the span of the paper's Figs 18-21.
-            plot: PlotControls { window_s: 60.0, paused_at_s: None, shown: plots::default_shown() },
+            plot: PlotControls { window_s: 60.0, paused_at_s: None, shown: plots::default_shown(), large: false },
             replay: ReplayControls::default(),
             wheel_angle_rad: [0.0; 4],
             last_wheel_t_s: None,
@@ -203,6 +235,9 @@ impl GroundApp {
             rects: Vec::new(),
             notice: None,
             styled: false,
+            history_due_s: None,
+            last_history_s: f64::NEG_INFINITY,
+            plot_stats: Vec::new(),
         }
     }
 
@@ -233,6 +268,65 @@ impl GroundApp {
         self.rects.clone()
     }
 
+    /// The plots as drawn in the last frame.
+    pub fn plot_stats(&self) -> &[PlotStat] {
+        &self.plot_stats
+    }
+
+    /// A summary of what the screen shows, as JSON, for tests (the web build publishes it as
+    /// `window.iacsState`): the live rig, the replay, the alerts, the plots, the last commands.
+    pub fn probe(&self) -> serde_json::Value {
+        let live = self.store.latest.as_ref().map(|t| {
+            serde_json::json!({
+                "t_s": t.t_s,
+                "mode": t.mode.name(),
+                "sequence": {
+                    "phase": serde_json::to_value(t.sequence.phase).unwrap_or_default(),
+                    "target": t.sequence.target.map(|m| m.name()),
+                    "progress": t.sequence.progress,
+                },
+                "gains": serde_json::to_value(t.gains).unwrap_or_default(),
+                "gains_fixed": t.gains_fixed,
+            })
+        });
+        let replay = self.store.replay.as_ref().map(|r| {
+            serde_json::json!({"session": r.session, "playing": r.playing, "t_s": r.t_s, "duration_s": r.duration_s})
+        });
+        let sent: Vec<serde_json::Value> = self
+            .store
+            .sent
+            .iter()
+            .rev()
+            .take(20)
+            .map(|c| serde_json::json!({"id": c.id, "what": c.what, "status": style::ack_word(c.status), "reason": c.reason}))
+            .collect();
+        let seeks: Vec<f64> = self
+            .sent
+            .iter()
+            .filter_map(|m| match m {
+                ClientMessage::ReplayControl { control: shared::protocol::ReplayAction::Seek { t_s } } => Some(*t_s),
+                _ => None,
+            })
+            .collect();
+        serde_json::json!({
+            "connected": self.link.as_ref().is_some_and(|l| l.is_connected()),
+            "seeks": seeks,
+            "holds_authority": self.holds_authority(),
+            "role": match self.store.role { Some(Role::Operator) => "operator", Some(Role::Viewer) => "viewer", None => "none" },
+            "live": live,
+            "replaying": self.store.replaying,
+            "replay": replay,
+            "replay_frame_t_s": self.store.latest_replay.as_ref().map(|t| t.t_s),
+            "alerts": self.store.alerts.iter().map(|a| a.text.clone()).collect::<Vec<_>>(),
+            "plots": self.plot_stats,
+            "gains_refusal": self.forms.gains_refusal,
+            "sent": sent,
+            "history": self.store.history.len(),
+            "dropped": self.store.dropped_frames,
+            "pending_confirmation": self.pending.as_ref().map(|p| p.what.clone()),
+        })
+    }
+
     /// Whether the last frame drew the 3-D view with wgpu (false: the panel showed why not).
     pub fn view3d_rendered(&self) -> bool {
         self.view3d_rendered
@@ -240,6 +334,11 @@ impl GroundApp {
 
     /// Feeds one server message, as if the link had delivered it.
     pub fn apply(&mut self, m: ServerMessage) {
+        if matches!(m, ServerMessage::Ack { .. }) {
+            // The history shows every command's latest status: ask again once this burst of
+            // acks is over.
+            self.history_due_s.get_or_insert(self.now_s + HISTORY_AFTER_ACK_S);
+        }
         let hello_operator = matches!(&m, ServerMessage::Hello { role: Role::Operator, .. });
         if let ServerMessage::Hello { protocol_version, .. } = &m
             && *protocol_version != PROTOCOL_VERSION
@@ -282,7 +381,8 @@ impl GroundApp {
     /// connected, which the top bar shows.
     pub fn send(&mut self, m: ClientMessage) -> bool {
         let ok = self.link.as_mut().is_some_and(|l| l.send(&m));
-        if !ok && !matches!(m, ClientMessage::Heartbeat) {
+        // Background requests (heartbeats, history refreshes) do not nag when offline.
+        if !ok && !matches!(m, ClientMessage::Heartbeat | ClientMessage::History) {
             self.notice = Some(format!("not sent ({}): not connected", m.type_name()));
         }
         self.sent.push(m);
@@ -303,6 +403,40 @@ impl GroundApp {
             while self.unsent.len() > crate::store::MAX_EVENTS {
                 self.unsent.pop_first();
             }
+        }
+    }
+
+    /// Opens a recorded session for replay. The replay views wait for its first frame (the
+    /// platform sends the one at the start with the state).
+    fn open_replay(&mut self, session: String) {
+        self.replay = Default::default();
+        self.store.begin_open();
+        self.send(ClientMessage::ReplayOpen { session });
+    }
+
+    /// Back to live.
+    fn close_replay(&mut self) {
+        self.replay = Default::default();
+        self.store.end_replay();
+        self.send(ClientMessage::ReplayClose);
+    }
+
+    /// One seek to `t_s` (exactly where asked), then one range query that refills the shown
+    /// plots over the window before it.
+    fn seek(&mut self, t_s: f64) {
+        self.send(ClientMessage::ReplayControl { control: shared::protocol::ReplayAction::Seek { t_s } });
+        let channels = self.plotted_channels();
+        if let Some(req) = self.store.begin_seek(t_s, self.plot.window_s, &channels) {
+            let fields: Vec<String> = req.channels.iter().map(|c| c.field().0).collect();
+            let (first, rest) = fields.split_first().map(|(f, r)| (f.clone(), r.to_vec())).unwrap_or_default();
+            self.send(ClientMessage::RangeQuery {
+                session: req.session,
+                field: first,
+                t0_s: req.t0_s,
+                t1_s: req.t1_s,
+                buckets: req.buckets,
+                fields: rest,
+            });
         }
     }
 
@@ -366,12 +500,25 @@ impl GroundApp {
         r
     }
 
-    /// One frame's work without drawing: the link, heartbeats, the repaint timer.
+    /// One frame's work without drawing: the link, heartbeats, history, the repaint timer.
     pub fn tick(&mut self, ctx: &egui::Context) {
         self.now_s = ctx.input(|i| i.time);
         self.poll_link();
         self.heartbeat();
+        self.refresh_history();
         ctx.request_repaint_after(REPAINT_PERIOD);
+    }
+
+    /// Asks for the platform history when due (after acks, and periodically while connected).
+    fn refresh_history(&mut self) {
+        let connected = self.link.as_ref().is_some_and(|l| l.is_connected());
+        let after_ack = self.history_due_s.is_some_and(|t| self.now_s >= t);
+        let periodic = connected && self.now_s - self.last_history_s >= HISTORY_PERIOD_S;
+        if after_ack || periodic {
+            self.history_due_s = None;
+            self.last_history_s = self.now_s;
+            self.send(ClientMessage::History);
+        }
     }
 
     /// Draws the whole screen into `ui`. `render_state` is eframe's wgpu state for the 3-D view.
@@ -382,6 +529,11 @@ impl GroundApp {
         }
         self.rects.clear();
         egui::Panel::top("status").show(ui, |ui| self.status_bar(ui));
+        if !self.store.alerts.is_empty() {
+            egui::Panel::top("alerts")
+                .frame(egui::Frame::new().fill(style::DANGER_FILL).inner_margin(6.0))
+                .show(ui, |ui| self.alert_banner(ui));
+        }
         egui::Panel::left("commands").resizable(true).default_size(300.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.command_panels(ui));
         });
@@ -391,15 +543,49 @@ impl GroundApp {
         self.confirm_dialog(ui);
     }
 
-    /// The 3-D view of the shown frame (live or replay), drawn by [`view3d`] with wgpu.
+    /// The live alerts raised during a replay: red, above everything, until acknowledged.
+    fn alert_banner(&mut self, ui: &mut egui::Ui) {
+        let n = self.store.alerts.len();
+        let Some(last) = self.store.alerts.last().cloned() else { return };
+        ui.horizontal_wrapped(|ui| {
+            let text = format!("LIVE RIG at t {:.1} s: {}", last.t_s, last.text);
+            let r = ui.label(egui::RichText::new(text).color(egui::Color32::WHITE).strong().size(16.0));
+            self.rects.push(("alert_banner".to_string(), r.rect));
+            if n > 1 {
+                ui.label(egui::RichText::new(format!("(+{} more)", n - 1)).color(egui::Color32::WHITE));
+            }
+            let b = ui.button(egui::RichText::new("Acknowledge").strong());
+            if self.track("alert_ack", b).clicked() {
+                self.store.acknowledge_alerts();
+            }
+        });
+        if n > 1 {
+            for a in self.store.alerts.iter().rev().skip(1).take(3) {
+                ui.label(
+                    egui::RichText::new(format!("t {:.1} s: {}", a.t_s, a.text)).color(egui::Color32::WHITE).small(),
+                );
+            }
+        }
+    }
+
+    /// The 3-D view of the shown frame (live or replay), drawn by [`view3d`] with wgpu; while
+    /// replaying, under a header saying so.
     fn view3d_panel(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         self.view3d_rendered = false;
+        if self.store.replaying {
+            self.replay_header(ui);
+        }
         let Some(rs) = render_state else {
             style::placeholder(ui, "3-D view: no wgpu render state (this renderer has none)");
             return;
         };
         let Some(frame) = self.store.shown() else {
-            style::placeholder(ui, "3-D view: waiting for the first telemetry frame");
+            let why = if self.store.replaying {
+                "3-D view: waiting for the replay's first frame"
+            } else {
+                "3-D view: waiting for the first telemetry frame"
+            };
+            style::placeholder(ui, why);
             return;
         };
         let scene = view3d::Scene::from_telemetry(frame, self.store.platform.as_ref(), self.wheel_angle_rad);
@@ -462,6 +648,8 @@ fn describe(c: &Command) -> String {
             format!("{} {interlock:?}", if *overridden { "override" } else { "restore" })
         }
         Command::SetAttitudeSource { source } => format!("attitude source {source:?}"),
+        Command::MomentumDump { confirm } => format!("momentum dump{}", if *confirm { " (confirmed)" } else { "" }),
+        Command::SetAutoDump { enabled } => format!("auto dump {}", if *enabled { "on" } else { "off" }),
         other => other.name().replace('_', " "),
     }
 }
@@ -479,6 +667,7 @@ impl eframe::App for GroundApp {
         {
             let held = matches!((&self.store.authority, &self.store.client), (Some(a), Some(c)) if a == c);
             crate::web::export_widget_rects(&self.rects, held);
+            crate::web::export_state(&self.probe());
         }
     }
 }

@@ -1,8 +1,14 @@
 //! What the ground station knows: the platform's hello, the latest telemetry, bounded plot
 //! series, events, the command history and acks, sessions and the replay state. Updated from
 //! server messages only; memory stays bounded in long sessions.
+//!
+//! Live and replay are kept apart: `latest` and `series` are always the live rig's (the platform
+//! keeps sending live telemetry while this client replays), `latest_replay` and `replay_series`
+//! the recording's. A live mode change or interlock trip while replaying raises an [`Alert`].
+//! After a seek, the replay series are refilled around the new position from `range` replies
+//! (see [`Store::begin_seek`]), never joined across the jump.
 
-use shared::mode::Event;
+use shared::mode::{Event, EventKind, Mode};
 use shared::protocol::{
     AckStatus, Bucket, HistoryEntry, PlatformSummary, ReportEntry, Role, ServerMessage, SessionEntry,
 };
@@ -78,6 +84,29 @@ impl Channel {
         })
     }
 
+    /// The telemetry field this channel plots, as a `range_query` path, and the factor from the
+    /// field's unit to the plotted one.
+    pub fn field(&self) -> (String, f64) {
+        let d = 180.0 / std::f64::consts::PI;
+        match self {
+            Channel::Euler(i) => (format!("attitude.euler_rad.{i}"), d),
+            Channel::Rate(i) => (format!("attitude.omega_rad_s.{i}"), d),
+            Channel::WheelSpeed(i) => (format!("wheel_speed_rad_s.{i}"), 30.0 / std::f64::consts::PI),
+            Channel::Gimbal(i) => (format!("gamma_rad.{i}"), d),
+            Channel::WheelTorque(i) => (format!("commands.wheel_torque_n_m.{i}"), 1e3),
+            Channel::GimbalRateCmd(i) => (format!("commands.gimbal_rate_rad_s.{i}"), d),
+            Channel::WheelAccelCmd(i) => (format!("commands.wheel_accel_rad_s2.{i}"), 1.0),
+            Channel::Moi(i) => (format!("moi.x.{i}"), 1.0),
+            Channel::Condition => ("moi.condition_number".to_string(), 1.0),
+            Channel::Tilt => ("health.tilt_rad".to_string(), d),
+        }
+    }
+
+    /// The channel plotting `field` (a `range` reply's), if any.
+    pub fn from_field(field: &str) -> Option<Channel> {
+        Channel::all().into_iter().find(|c| c.field().0 == field)
+    }
+
     pub fn all() -> Vec<Channel> {
         let mut v = Vec::new();
         for i in 0..3 {
@@ -112,6 +141,38 @@ pub struct SentCommand {
     pub reason: Option<String>,
 }
 
+/// The replay this client has open, as the platform last said.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayInfo {
+    pub session: String,
+    pub playing: bool,
+    pub speed: f64,
+    /// Position [s from the session's start]: that of the last frame sent while playing.
+    pub t_s: f64,
+    pub duration_s: f64,
+}
+
+/// Something on the live rig the operator must see while looking at a replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alert {
+    /// Live rig time [s].
+    pub t_s: f64,
+    pub text: String,
+}
+
+/// A range query sent after a seek: its answers refill the replay series over `t0_s..t1_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeRequest {
+    pub session: String,
+    pub t0_s: f64,
+    pub t1_s: f64,
+    pub buckets: u32,
+    pub channels: Vec<Channel>,
+}
+
+/// Most alerts kept.
+pub const MAX_ALERTS: usize = 50;
+
 #[derive(Debug, Default)]
 pub struct Store {
     pub platform: Option<PlatformSummary>,
@@ -125,8 +186,16 @@ pub struct Store {
     /// Replay series (filled while a replay plays), bounded the same way.
     pub replay_series: BTreeMap<Channel, VecDeque<[f64; 2]>>,
     pub replaying: bool,
-    pub replay: Option<(String, bool, f64, f64, f64)>,
+    pub replay: Option<ReplayInfo>,
+    /// The recorded frame the replay views show (`None` until the first one arrives: the views
+    /// then say so, and never show a live frame instead).
     pub latest_replay: Option<Telemetry>,
+    /// The range query answering the last seek, while its replies are awaited.
+    pub range_request: Option<RangeRequest>,
+    /// Live events the operator has not acknowledged yet (raised while replaying).
+    pub alerts: Vec<Alert>,
+    /// The live mode and interlock flags when last looked at, to notice changes.
+    live_mode_seen: Option<Mode>,
     pub events: VecDeque<Event>,
     pub history: Vec<HistoryEntry>,
     pub sent: Vec<SentCommand>,
@@ -159,10 +228,98 @@ fn push(series: &mut BTreeMap<Channel, VecDeque<[f64; 2]>>, t: &Telemetry) {
     }
 }
 
+/// Points of a `range` reply in plotted units: each bucket's min and max, at a quarter and three
+/// quarters of its span (so a spike in any bucket stays visible).
+pub fn range_points(buckets: &[Bucket], scale: f64) -> Vec<[f64; 2]> {
+    let mut out = Vec::with_capacity(buckets.len() * 2);
+    for b in buckets.iter().filter(|b| b.count > 0 && b.min.is_finite() && b.max.is_finite()) {
+        let w = b.t1_s - b.t0_s;
+        if b.min == b.max {
+            out.push([b.t0_s + 0.5 * w, b.min * scale]);
+        } else {
+            out.push([b.t0_s + 0.25 * w, b.min * scale]);
+            out.push([b.t0_s + 0.75 * w, b.max * scale]);
+        }
+    }
+    out
+}
+
+/// Replaces the points of `s` within `t0..=t1` by `points` (in time order), keeping the rest.
+fn merge_span(s: &mut VecDeque<[f64; 2]>, t0: f64, t1: f64, points: &[[f64; 2]]) {
+    let before: Vec<[f64; 2]> = s.iter().copied().filter(|p| p[0] < t0).collect();
+    let after: Vec<[f64; 2]> = s.iter().copied().filter(|p| p[0] > t1).collect();
+    s.clear();
+    s.extend(before);
+    s.extend(points.iter().copied().filter(|p| p[0] >= t0 && p[0] <= t1));
+    s.extend(after);
+    while s.len() > MAX_POINTS {
+        s.pop_front();
+    }
+}
+
 impl Store {
-    /// The frame the views show: the replay's while replaying, else the live one.
+    /// The frame the views show: the replay's while replaying (`None` until it has come), else
+    /// the live one.
     pub fn shown(&self) -> Option<&Telemetry> {
-        if self.replaying { self.latest_replay.as_ref().or(self.latest.as_ref()) } else { self.latest.as_ref() }
+        if self.replaying { self.latest_replay.as_ref() } else { self.latest.as_ref() }
+    }
+
+    /// The replay position to show [s from the session's start]: the platform's, which follows
+    /// the frames it sends.
+    pub fn replay_position(&self) -> Option<f64> {
+        self.replay.as_ref().map(|r| r.t_s)
+    }
+
+    /// A seek to `t_s` was sent: the replay series are emptied (never a line across the jump)
+    /// and the range query that refills them over the window before `t_s` is returned for the
+    /// caller to send (`None` without an open replay or channels).
+    pub fn begin_seek(&mut self, t_s: f64, window_s: f64, channels: &[Channel]) -> Option<RangeRequest> {
+        let r = self.replay.as_mut()?;
+        r.t_s = t_s;
+        let session = r.session.clone();
+        self.replay_series.clear();
+        if channels.is_empty() {
+            self.range_request = None;
+            return None;
+        }
+        // Five buckets a second, a min and a max each: finer than a plot's pixels at 60 s.
+        let t0 = (t_s - window_s).max(0.0);
+        let t1 = t_s.max(t0 + 0.01);
+        let buckets = ((t1 - t0) * 5.0).ceil().clamp(10.0, 2000.0) as u32;
+        let req = RangeRequest { session, t0_s: t0, t1_s: t1, buckets, channels: channels.to_vec() };
+        self.range_request = Some(req.clone());
+        Some(req)
+    }
+
+    /// `replay_open` was sent: from now on the replay views show the recording or say they
+    /// wait for it, never the live frame.
+    pub fn begin_open(&mut self) {
+        self.replaying = true;
+        self.replay = None;
+        self.latest_replay = None;
+        self.range_request = None;
+        self.replay_series.clear();
+    }
+
+    /// `replay_close` was sent: back to the live views at once (the platform's hello follows).
+    pub fn end_replay(&mut self) {
+        self.replaying = false;
+        self.replay = None;
+        self.latest_replay = None;
+        self.range_request = None;
+        self.replay_series.clear();
+    }
+
+    /// Acknowledges (clears) the live alerts.
+    pub fn acknowledge_alerts(&mut self) {
+        self.alerts.clear();
+    }
+
+    fn alert(&mut self, t_s: f64, text: String) {
+        self.alerts.push(Alert { t_s, text });
+        if self.alerts.len() > MAX_ALERTS {
+            self.alerts.remove(0);
+        }
     }
 
     pub fn shown_series(&self) -> &BTreeMap<Channel, VecDeque<[f64; 2]>> {
@@ -180,6 +337,8 @@ impl Store {
         self.authority = None;
         self.replaying = false;
         self.replay = None;
+        self.latest_replay = None;
+        self.range_request = None;
     }
 
     pub fn note_sent(&mut self, id: u64, what: String) {
@@ -201,18 +360,36 @@ impl Store {
                 self.replaying = false;
                 self.replay = None;
                 self.latest_replay = None;
+                self.range_request = None;
                 self.replay_series.clear();
                 if let Some(t) = latest {
+                    self.live_mode_seen = Some(t.mode);
                     self.latest = Some(*t);
                 }
             }
             ServerMessage::Telemetry { replay, frame } => {
                 self.frames += 1;
                 if replay {
-                    self.replaying = true;
-                    push(&mut self.replay_series, &frame);
-                    self.latest_replay = Some(*frame);
+                    // Frames of a replay this client has closed (still in flight) are not shown.
+                    if self.replaying {
+                        push(&mut self.replay_series, &frame);
+                        self.latest_replay = Some(*frame);
+                    }
                 } else {
+                    if let Some(before) = self.live_mode_seen
+                        && before != frame.mode
+                        && self.replaying
+                    {
+                        self.alert(
+                            frame.t_s,
+                            format!(
+                                "live mode changed: {} -> {}",
+                                before.name().to_uppercase(),
+                                frame.mode.name().to_uppercase()
+                            ),
+                        );
+                    }
+                    self.live_mode_seen = Some(frame.mode);
                     push(&mut self.series, &frame);
                     self.latest = Some(*frame);
                 }
@@ -223,8 +400,17 @@ impl Store {
                     s.reason = reason;
                 }
             }
-            ServerMessage::Error { reason } => self.last_error = Some(reason),
+            ServerMessage::Error { reason } => {
+                // An open that failed leaves no replay to wait for.
+                if reason.starts_with("replay_open:") && self.replay.is_none() {
+                    self.replaying = false;
+                }
+                self.last_error = Some(reason);
+            }
             ServerMessage::Event { event } => {
+                if self.replaying && event.kind == EventKind::InterlockTrip {
+                    self.alert(event.t_s, format!("live interlock trip: {}", event.message));
+                }
                 self.events.push_back(event);
                 while self.events.len() > MAX_EVENTS {
                     self.events.pop_front();
@@ -236,13 +422,38 @@ impl Store {
             ServerMessage::Sessions { sessions } => self.sessions = sessions,
             ServerMessage::Reports { reports } => self.reports = reports,
             ServerMessage::Replay { session, playing, speed, t_s, duration_s } => {
+                if self.replay.as_ref().is_none_or(|r| r.session != session) {
+                    // Another session (or the first): nothing of the last one may show.
+                    self.replay_series.clear();
+                    self.latest_replay = None;
+                    self.range_request = None;
+                }
                 self.replaying = true;
-                self.replay = Some((session, playing, speed, t_s, duration_s));
+                self.replay = Some(ReplayInfo { session, playing, speed, t_s, duration_s });
             }
-            ServerMessage::Range { field, buckets, .. } => {
+            ServerMessage::Range { session, field, buckets } => {
+                self.apply_range(&session, &field, &buckets);
                 self.ranges.insert(field, buckets);
             }
         }
+    }
+}
+
+impl Store {
+    /// A `range` reply: if it answers the last seek's query, it refills that channel's replay
+    /// series over the query's span (replies to an older seek are left out).
+    fn apply_range(&mut self, session: &str, field: &str, buckets: &[Bucket]) {
+        let Some(req) = &self.range_request else { return };
+        let Some(ch) = Channel::from_field(field) else { return };
+        let answers = req.session == session
+            && req.channels.contains(&ch)
+            && buckets.first().is_none_or(|b| (b.t0_s - req.t0_s).abs() < 1e-6);
+        if !answers || !self.replaying {
+            return;
+        }
+        let (t0, t1) = (req.t0_s, req.t1_s);
+        let pts = range_points(buckets, ch.field().1);
+        merge_span(self.replay_series.entry(ch).or_default(), t0, t1, &pts);
     }
 }
 
@@ -296,5 +507,110 @@ mod tests {
         assert!(s.series.values().all(|v| v.len() <= MAX_POINTS));
         assert!(s.points() <= series * MAX_POINTS);
         assert_eq!(s.frames, 72_000);
+    }
+
+    fn replay_state(t_s: f64, playing: bool) -> ServerMessage {
+        ServerMessage::Replay { session: "a.mcap".into(), playing, speed: 1.0, t_s, duration_s: 120.0 }
+    }
+
+    fn live(s: &mut Store, k: u64, mode: Mode) {
+        let mut f = frame(k, k as f64 * 0.05);
+        f.mode = mode;
+        s.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    }
+
+    fn replayed(s: &mut Store, t: f64) {
+        s.apply(ServerMessage::Telemetry { replay: true, frame: Box::new(frame((t * 200.0) as u64, t)) });
+    }
+
+    /// Opening a replay never shows the live frame as the replay's; live frames keep coming
+    /// into the live store (the top bar), replayed ones into the replay's.
+    #[test]
+    fn live_and_replay_are_kept_apart() {
+        let mut s = Store::default();
+        live(&mut s, 1, Mode::Rw);
+        s.begin_open();
+        println!("after open, before the first replay frame: shown {:?}", s.shown().map(|t| t.t_s));
+        assert!(s.shown().is_none(), "no live frame under the REPLAY badge");
+        s.apply(replay_state(0.0, false));
+        replayed(&mut s, 0.0);
+        live(&mut s, 2, Mode::Rw);
+        println!("shown t {:?} (replay), live t {:?}", s.shown().map(|t| t.t_s), s.latest.as_ref().map(|t| t.t_s));
+        assert_eq!(s.shown().map(|t| t.t_s), Some(0.0));
+        assert_eq!(s.latest.as_ref().map(|t| t.t_s), Some(0.1));
+        assert!(s.series.values().all(|v| v.len() == 2), "live plots go on during the replay");
+        s.end_replay();
+        assert_eq!(s.shown().map(|t| t.t_s), Some(0.1));
+        replayed(&mut s, 5.0);
+        assert!(s.shown().map(|t| t.t_s) == Some(0.1) && s.replay_series.is_empty(), "late replay frames are left out");
+    }
+
+    /// A live mode change or interlock trip while replaying raises an alert; the same while
+    /// live does not (the top bar shows it).
+    #[test]
+    fn live_changes_during_replay_raise_alerts() {
+        let mut s = Store::default();
+        live(&mut s, 1, Mode::Rw);
+        live(&mut s, 2, Mode::Cmg);
+        s.apply(ServerMessage::Event {
+            event: Event { t_s: 0.1, kind: EventKind::InterlockTrip, message: "tilt".into() },
+        });
+        assert!(s.alerts.is_empty(), "no alert while live");
+        s.begin_open();
+        s.apply(replay_state(0.0, false));
+        live(&mut s, 3, Mode::Cmg);
+        assert!(s.alerts.is_empty());
+        live(&mut s, 4, Mode::Safe);
+        s.apply(ServerMessage::Event {
+            event: Event {
+                t_s: 0.2,
+                kind: EventKind::InterlockTrip,
+                message: "link-loss watchdog: no message for 5.0 s; going safe".into(),
+            },
+        });
+        let texts: Vec<&str> = s.alerts.iter().map(|a| a.text.as_str()).collect();
+        println!("alerts during replay: {texts:?}");
+        assert_eq!(texts.len(), 2);
+        assert!(texts[0].contains("CMG -> SAFE"));
+        assert!(texts[1].contains("live interlock trip: link-loss watchdog"));
+        s.acknowledge_alerts();
+        assert!(s.alerts.is_empty());
+    }
+
+    /// After a seek the replay series hold recorded data around the new position from the range
+    /// replies (never empty, never a line from the old position); a reply to an older seek is
+    /// left out.
+    #[test]
+    fn a_seek_refills_the_plots_from_range_replies() {
+        let mut s = Store::default();
+        s.begin_open();
+        s.apply(replay_state(0.0, true));
+        for k in 0..100 {
+            replayed(&mut s, 50.0 + k as f64 * 0.05);
+        }
+        let ch = Channel::WheelSpeed(0);
+        let old = s.begin_seek(10.0, 60.0, &[ch]).expect("a range request");
+        let req = s.begin_seek(30.0, 60.0, &[ch]).expect("a range request");
+        println!("seek to 30 s: range request {:.1}..{:.1} s, {} buckets", req.t0_s, req.t1_s, req.buckets);
+        assert!(s.replay_series.values().all(|v| v.is_empty()), "nothing of the old position is kept");
+        assert_eq!((req.t0_s, req.t1_s), (0.0, 30.0));
+        // The seek's frame, then frames as it plays, then the reply.
+        replayed(&mut s, 30.0);
+        replayed(&mut s, 30.05);
+        let bucket = |t0: f64, w: f64, v: f64| Bucket { t0_s: t0, t1_s: t0 + w, min: v, max: v + 1.0, count: 40 };
+        let stale: Vec<Bucket> = (0..5).map(|k| bucket(old.t0_s + k as f64, 1.0, 7.0)).collect();
+        s.apply(ServerMessage::Range { session: "a.mcap".into(), field: ch.field().0, buckets: stale });
+        let w = (req.t1_s - req.t0_s) / req.buckets as f64;
+        let fresh: Vec<Bucket> = (0..req.buckets).map(|k| bucket(req.t0_s + k as f64 * w, w, 100.0)).collect();
+        s.apply(ServerMessage::Range { session: "a.mcap".into(), field: ch.field().0, buckets: fresh });
+        let v = &s.replay_series[&ch];
+        let (first, last) = (v.front().map(|p| p[0]), v.back().map(|p| p[0]));
+        let max_step = v.iter().zip(v.iter().skip(1)).map(|(a, b)| b[0] - a[0]).fold(0.0, f64::max);
+        println!("series after the reply: {} points, {first:?}..{last:?} s, largest step {max_step:.3} s", v.len());
+        assert!(v.len() > 100, "recorded data fills the window before the new position");
+        assert!(first.is_some_and(|t| t < 1.0) && last == Some(30.05));
+        assert!(max_step < 0.5, "no jump inside the refilled series");
+        assert!(v.iter().all(|p| p[1] != 7.0 * 30.0 / std::f64::consts::PI), "the stale reply was left out");
+        assert!(v.iter().zip(v.iter().skip(1)).all(|(a, b)| a[0] <= b[0]), "time order");
     }
 }

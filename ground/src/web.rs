@@ -2,8 +2,9 @@
 //! loaded. The app connects to the platform that served the page (`ws://HOST/ws`), or to
 //! `?ws=URL`. `?gl` forces wgpu's WebGL2 backend (headless Chromium offers no WebGPU adapter).
 //!
-//! For browser tests the app publishes the rectangles of its main buttons as JSON in
-//! `window.iacsWidgets` (CSS pixels relative to the canvas) every frame.
+//! For browser tests the app publishes the rectangles of its widgets as JSON in
+//! `window.iacsWidgets` (CSS pixels relative to the canvas) and a summary of what it shows in
+//! `window.iacsState` (`GroundApp::probe`) every frame.
 
 use wasm_bindgen::prelude::*;
 
@@ -35,6 +36,12 @@ pub fn export_widget_rects(rects: &[(String, egui::Rect)], holds_authority: bool
     let text = serde_json::Value::Array(items).to_string();
     let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsWidgets"), &JsValue::from_str(&text));
     let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsAuthority"), &JsValue::from_bool(holds_authority));
+}
+
+/// Publishes [`crate::app::GroundApp::probe`] as `window.iacsState` (JSON), for browser tests.
+pub fn export_state(state: &serde_json::Value) {
+    let Some(window) = web_sys::window() else { return };
+    let _ = js_sys::Reflect::set(&window, &JsValue::from_str("iacsState"), &JsValue::from_str(&state.to_string()));
 }
 
 /// `?token=` of the page, if any.

@@ -9,14 +9,19 @@
 //! magenta rectangle): it is drawn by `view3d` and checked by its own tests, so these snapshots
 //! stay those of the panels around it.
 
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::{Harness, SnapshotOptions};
 use ground::app::GroundApp;
 use ground::link::Incoming;
 use shared::attitude::{Euler321, quat_from_euler};
 use shared::mode::{Command, Event, EventKind, GainSet, Interlock, Mode};
-use shared::protocol::{AckStatus, ClientMessage, PlatformSummary, ReplayAction, Role, ServerMessage, SessionEntry};
-use shared::telemetry::{ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, Telemetry};
+use shared::protocol::{
+    AckStatus, Bucket, ClientMessage, PlatformSummary, ReplayAction, Role, ServerMessage, SessionEntry,
+};
+use shared::telemetry::{
+    ActuatorCommands, AttitudeEstimate, Health, LoopTiming, MoiEstimate, MomentumStatus, Sequence, SequencePhase,
+    Telemetry,
+};
 
 /// Window size [points] (the native window's default).
 const SIZE: [f32; 2] = [1400.0, 900.0];
@@ -405,9 +410,8 @@ fn replay_panel_lists_opens_plays_and_goes_back_to_live() {
     h.run();
     // The views follow the replay: the shown frame is the replay's.
     assert_eq!(h.state().store().shown().map(|t| t.mode), Some(Mode::Cmg));
-    h.get_by_label_contains("REPLAY");
-    h.get_by_label("Play").click();
-    h.run();
+    assert!(h.query_all_by_label_contains("REPLAY").count() >= 2, "the badge and the replay header");
+    click_in_view(&mut h, "Play replay");
     assert_eq!(last_sent(h.state()), Some(&ClientMessage::ReplayControl { control: ReplayAction::Play }));
     mask_view3d(&mut h);
     println!(
@@ -494,4 +498,370 @@ fn reports_panel_lists_diagnosis_reports_with_links() {
     let links = h.get_all_by_label("Open").count();
     println!("report row shown with {links} Open link(s)");
     assert_eq!(links, 1, "one Open link, for the report (no sessions listed)");
+}
+
+const SESSION: &str = "stabilize-1740830000000-4100.mcap";
+
+fn sessions() -> ServerMessage {
+    ServerMessage::Sessions {
+        sessions: vec![SessionEntry { name: SESSION.into(), bytes: 1 << 20, duration_s: Some(120.0), live: false }],
+    }
+}
+
+fn replay_state(t_s: f64, playing: bool) -> ServerMessage {
+    ServerMessage::Replay { session: SESSION.into(), playing, speed: 1.0, t_s, duration_s: 120.0 }
+}
+
+/// A replayed frame at `t_s`: mode CMG, so it cannot be mistaken for the live (RW) one.
+fn replayed(t_s: f64) -> ServerMessage {
+    let mut f = frame((t_s / 0.05).round() as u64);
+    f.t_s = t_s;
+    f.mode = Mode::Cmg;
+    ServerMessage::Telemetry { replay: true, frame: Box::new(f) }
+}
+
+fn seeks(app: &GroundApp) -> Vec<f64> {
+    app.sent()
+        .iter()
+        .filter_map(|m| match m {
+            ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s } } => Some(*t_s),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A node's text (egui puts a label's text in the AccessKit label or value).
+fn text_of(n: &egui_kittest::Node<'_>) -> String {
+    n.accesskit_node().label().or_else(|| n.value()).unwrap_or_default()
+}
+
+/// Clicks the widget labelled `label` after scrolling it into view (the left panel scrolls).
+fn click_in_view(h: &mut Harness<'static, GroundApp>, label: &str) {
+    h.get_by_label(label).scroll_to_me();
+    h.run();
+    h.get_by_label(label).click();
+    h.run();
+}
+
+fn rect_of(h: &Harness<'static, GroundApp>, name: &str) -> egui::Rect {
+    h.state().widget_rects().into_iter().find(|(n, _)| n == name).map(|(_, r)| r).unwrap_or_else(|| panic!("no {name}"))
+}
+
+/// An app replaying SESSION (opened by a click), paused at 0 with the frame at the start.
+fn replaying_harness() -> Harness<'static, GroundApp> {
+    let mut app = fed_app(200);
+    app.apply(sessions());
+    let mut h = harness(app);
+    h.run();
+    click_in_view(&mut h, "Open");
+    h.state_mut().apply(replay_state(0.0, false));
+    h.state_mut().apply(replayed(0.0));
+    h.run();
+    h
+}
+
+/// Between Open and the replay's first frame the views show no frame (never the live one under
+/// the REPLAY badge); then the recording's. The top bar stays the live rig's throughout.
+#[test]
+fn open_shows_the_recording_never_the_live_frame() {
+    let mut app = fed_app(200);
+    app.apply(sessions());
+    let mut h = harness(app);
+    h.run();
+    h.get_by_label("Open").click();
+    h.run();
+    let shown = h.state().store().shown().map(|t| t.t_s);
+    println!("after Open, before any replay message: shown frame {shown:?}");
+    assert_eq!(last_sent(h.state()), Some(&ClientMessage::ReplayOpen { session: SESSION.into() }));
+    assert!(shown.is_none(), "no live frame under the REPLAY badge");
+    assert!(
+        h.query_all_by_label_contains("waiting for the replay's first frame").count() >= 2,
+        "3-D view and plots wait"
+    );
+    h.state_mut().apply(replay_state(0.0, false));
+    h.state_mut().apply(replayed(0.0));
+    h.state_mut().apply(ServerMessage::Telemetry { replay: false, frame: Box::new(frame(201)) });
+    h.run();
+    let p = h.state().probe();
+    println!("then: replay frame t {}, live mode {}", p["replay_frame_t_s"], p["live"]["mode"]);
+    assert_eq!(h.state().store().shown().map(|t| t.mode), Some(Mode::Cmg));
+    assert_eq!(p["live"]["mode"], "rw", "the top bar keeps the live mode");
+    h.get_by_label("mode RW");
+    h.get_by_label_contains("recorded t 0.00 s");
+}
+
+/// While playing, the timeline shows the platform's position (which follows the frames, within
+/// 0.1 s); playing and pausing send no seek; one drag of the timeline sends exactly one seek, to
+/// where it was let go, followed by one range query for the plots.
+#[test]
+fn the_timeline_follows_playback_and_a_drag_is_one_seek() {
+    let mut h = replaying_harness();
+    click_in_view(&mut h, "Play replay");
+    let mut worst: f64 = 0.0;
+    for k in 1..=40 {
+        let t = k as f64 * 0.05;
+        h.state_mut().apply(replayed(t));
+        h.state_mut().apply(replay_state(t, true));
+        h.run();
+        let p = h.state().probe();
+        let (pos, shown) = (p["replay"]["t_s"].as_f64().unwrap_or(-1.0), p["replay_frame_t_s"].as_f64().unwrap_or(9.0));
+        worst = worst.max((pos - shown).abs());
+    }
+    let label = text_of(&h.get_by_label_contains("/ 120.00 s"));
+    println!(
+        "after 2 s of play: timeline label {label:?}; worst |position − frame shown| {worst:.3} s; seeks sent {:?}",
+        seeks(h.state())
+    );
+    assert!(label.starts_with("2.00 /"), "{label}");
+    assert!(worst <= 0.1);
+    assert!(seeks(h.state()).is_empty(), "playing sends no seek");
+    click_in_view(&mut h, "Pause replay");
+    h.state_mut().apply(replay_state(2.0, false));
+    h.run_steps(5);
+    println!("after Pause: seeks sent {:?}", seeks(h.state()));
+    assert!(seeks(h.state()).is_empty(), "pausing sends no seek (no rounding seek)");
+    // Drag the timeline from 2 s to three quarters of its width and let go.
+    let r = rect_of(&h, "replay_timeline");
+    let y = r.center().y;
+    h.hover_at(egui::pos2(r.left() + 6.0, y));
+    h.run();
+    h.drag_at(egui::pos2(r.left() + 6.0, y));
+    h.run();
+    for k in 1..=10 {
+        h.hover_at(egui::pos2(r.left() + 6.0 + (0.75 * r.width() - 6.0) * k as f32 / 10.0, y));
+        h.run();
+    }
+    let during = seeks(h.state()).len();
+    h.drop_at(egui::pos2(r.left() + 0.75 * r.width(), y));
+    h.run();
+    h.run();
+    let s = seeks(h.state());
+    let range = h.state().sent().iter().rev().find_map(|m| match m {
+        ClientMessage::RangeQuery { field, fields, t0_s, t1_s, .. } => {
+            Some((field.clone(), fields.len(), *t0_s, *t1_s))
+        }
+        _ => None,
+    });
+    println!("drag to 3/4: {during} seeks while dragging, then {s:?}; range query {range:?}");
+    assert_eq!(during, 0, "nothing sent while dragging");
+    assert_eq!(s.len(), 1, "exactly one seek");
+    assert!((s[0] - 90.0).abs() < 4.0, "near 3/4 of 120 s: {}", s[0]);
+    let (field, more, t0, t1) = range.unwrap_or_default();
+    assert_eq!(field, "attitude.euler_rad.0");
+    assert!(more >= 10 && (t1 - s[0]).abs() < 1e-9 && (t0 - (s[0] - 60.0)).abs() < 1e-9);
+    h.run_steps(5);
+    assert_eq!(seeks(h.state()).len(), 1, "no seek after the gesture");
+}
+
+/// After a seek the plots show the recorded data of the window before the new position (from
+/// the range replies): no plot blank, none with a line across the jump.
+#[test]
+fn plots_after_a_seek_show_recorded_data_not_a_bridge() {
+    let mut h = replaying_harness();
+    for k in 1..=100 {
+        h.state_mut().apply(replayed(k as f64 * 0.05));
+    }
+    h.state_mut().apply(replay_state(5.0, false));
+    h.run();
+    click_in_view(&mut h, "+10 s");
+    let s = seeks(h.state());
+    let (fields, t0, t1, buckets) = h
+        .state()
+        .sent()
+        .iter()
+        .rev()
+        .find_map(|m| match m {
+            ClientMessage::RangeQuery { field, fields, t0_s, t1_s, buckets, .. } => {
+                Some((std::iter::once(field.clone()).chain(fields.clone()).collect::<Vec<_>>(), *t0_s, *t1_s, *buckets))
+            }
+            _ => None,
+        })
+        .unwrap_or_default();
+    println!("+10 s from 5 s: seeks {s:?}, range {t0}..{t1} s in {buckets} buckets for {} fields", fields.len());
+    assert_eq!(s, vec![15.0]);
+    h.state_mut().apply(replay_state(15.0, false));
+    h.state_mut().apply(replayed(15.0));
+    h.run();
+    let blank: Vec<String> = h.state().plot_stats().iter().filter(|p| p.points > 2).map(|p| p.slug.clone()).collect();
+    println!("before the range replies, plots with more than the seek's frame: {blank:?}");
+    let w = (t1 - t0) / buckets as f64;
+    for f in &fields {
+        let buckets: Vec<Bucket> = (0..buckets)
+            .map(|k| {
+                let a = t0 + k as f64 * w;
+                Bucket { t0_s: a, t1_s: a + w, min: 0.01 * (a).sin(), max: 0.01 * (a).sin() + 0.001, count: 40 }
+            })
+            .collect();
+        h.state_mut().apply(ServerMessage::Range { session: SESSION.into(), field: f.clone(), buckets });
+    }
+    h.run();
+    for p in h.state().plot_stats() {
+        println!(
+            "  {}: {} points, {:?}..{:?} s in window {:?}, largest step {:.3} s, {} segments",
+            p.slug, p.points, p.t_min, p.t_max, p.window, p.max_step_s, p.segments
+        );
+        assert!(p.points > 50, "{} is blank", p.slug);
+        assert!(p.t_min.is_some_and(|t| t < 1.0) && p.t_max.is_some_and(|t| t >= 14.9), "{} shows 0..15 s", p.slug);
+        assert!(p.max_step_s < 1.0, "{}: a line across a gap", p.slug);
+    }
+    mask_view3d(&mut h);
+    println!(
+        "snapshot ui_replay_seek: paused at 15 s after a +10 s seek, plots refilled; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
+    );
+    h.snapshot_options("ui_replay_seek", &snapshot_options());
+}
+
+/// A live mode change and a live interlock trip while replaying raise the red banner over
+/// everything, until acknowledged; SAFE NOW stays live (it goes out while replaying).
+#[test]
+fn a_live_trip_during_replay_is_an_alert_and_safe_now_still_acts() {
+    let mut h = replaying_harness();
+    assert!(h.query_by_label_contains("LIVE RIG").is_none());
+    let mut f = frame(201);
+    f.mode = Mode::Safe;
+    h.state_mut().apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    h.state_mut().apply(ServerMessage::Event {
+        event: Event {
+            t_s: 10.05,
+            kind: EventKind::InterlockTrip,
+            message: "tilt 25.3° at or beyond the 25.0° trip level".into(),
+        },
+    });
+    h.run();
+    let banner = text_of(&h.get_by_label_contains("LIVE RIG"));
+    println!("banner: {banner:?}; alerts {:?}", h.state().probe()["alerts"]);
+    assert!(banner.contains("live interlock trip: tilt 25.3°"));
+    assert!(h.query_by_label_contains("(+1 more)").is_some(), "the mode change too");
+    h.get_by_label("mode SAFE");
+    mask_view3d(&mut h);
+    println!(
+        "snapshot ui_replay_alert: a live trip during a replay; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
+    );
+    h.snapshot_options("ui_replay_alert", &snapshot_options());
+    h.get_by_label("SAFE NOW").click();
+    h.run();
+    println!("SAFE NOW while replaying: {:?}", commands(h.state()));
+    assert_eq!(commands(h.state()), vec![(1, Command::Safe)]);
+    assert!(h.get_by_label("RW").accesskit_node().is_disabled(), "other commands are greyed out while replaying");
+    h.get_by_label("Acknowledge").click();
+    h.run();
+    assert!(h.query_by_label_contains("LIVE RIG").is_none(), "acknowledged");
+}
+
+/// The live panel: wheel speeds in rpm with the sequence's targets and their margins, gimbal
+/// angles, tilt, the sequence's progress and time left, momentum; the buttons send their
+/// commands (the dump through the confirmation); the gains in force are read back, and in
+/// thrusters mode shown as fixed with the reason.
+#[test]
+fn live_readouts_sequence_momentum_and_gains_in_force() {
+    let mut app = fed_app(100);
+    let mut f = frame(100);
+    f.mode = Mode::Rw;
+    f.wheel_speed_rad_s = [150.0, -150.0, 150.0, -150.0];
+    f.sequence = Sequence {
+        phase: SequencePhase::SpinUp,
+        target: Some(Mode::Cmg),
+        wheel_target_rad_s: [314.16, -314.16, 314.16, -314.16],
+        gimbal_target_rad: [0.0; 4],
+        progress: 0.48,
+        time_left_s: 21.4,
+    };
+    f.momentum = MomentumStatus {
+        wheel_margin_rad_s: [370.0, 370.0, 370.0, 370.0],
+        gimbal_margin_rad: [0.1; 4],
+        time_to_trip_s: Some(412.0),
+        dumps: 2,
+        auto_dump: true,
+    };
+    f.gains = GainSet { gp: [6.3, 6.3, 7.2], gr: [5.0, 5.0, 8.0], gamma: 5.0 };
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let seq = h.get_all_by_label_contains("wheel spin-up -> CMG 48 %, 21 s left").count();
+    println!("sequence shown {seq} times (top bar and live panel)");
+    assert_eq!(seq, 2);
+    let count = |h: &Harness<'static, GroundApp>, l: &str| h.query_all_by_label(l).count();
+    println!(
+        "wheel speeds +1432 rpm ×{}, −1432 ×{}, targets +3000 ×{}, margins 3533 rpm ×{}",
+        count(&h, "+1432"),
+        count(&h, "-1432"),
+        count(&h, "+3000"),
+        count(&h, "3533")
+    );
+    assert_eq!((count(&h, "+1432"), count(&h, "-1432"), count(&h, "+3000"), count(&h, "3533")), (2, 2, 2, 4));
+    h.get_by_label("trip in 412 s");
+    h.get_by_label("2 dumps");
+    h.get_by_label_contains("in force: Gp [6.3, 6.3, 7.2]");
+    mask_view3d(&mut h);
+    println!("snapshot ui_sequence: spin-up to CMG at 48 %; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
+    h.snapshot_options("ui_sequence", &snapshot_options());
+    h.get_by_label("Cancel sequence").click();
+    h.run();
+    h.get_by_label("Auto dump: on").click();
+    h.run();
+    h.get_by_label("Momentum dump…").click();
+    h.run();
+    assert_eq!(commands(h.state()).len(), 2, "the dump waits for confirmation");
+    h.get_by_label("Confirm").click();
+    h.run();
+    let c: Vec<Command> = commands(h.state()).into_iter().map(|(_, c)| c).collect();
+    println!("sent: {c:?}");
+    assert_eq!(
+        c,
+        vec![Command::CancelSequence, Command::SetAutoDump { enabled: false }, Command::MomentumDump { confirm: true }]
+    );
+    let mut f = frame(101);
+    f.mode = Mode::Thrusters;
+    f.gains = GainSet { gp: [2.0, 2.0, 2.0], gr: [3.0, 3.0, 3.0], gamma: 1.5 };
+    f.gains_fixed = true;
+    h.state_mut().apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    h.run();
+    let why = text_of(&h.get_by_label_contains("flies the fixed [thruster_gains]"));
+    println!("thrusters mode: {why}");
+    h.get_by_label_contains("in force: Gp [2.0, 2.0, 2.0]");
+}
+
+/// "Fewer, larger": only the essential plots, each taller, with its unit on the y axis.
+#[test]
+fn fewer_larger_plots() {
+    let mut h = harness(fed_app(400));
+    h.run();
+    let before: Vec<(String, f32)> = h
+        .state()
+        .widget_rects()
+        .into_iter()
+        .filter(|(n, _)| n.starts_with("plot_"))
+        .map(|(n, r)| (n, r.height()))
+        .collect();
+    h.get_by_label("Fewer, larger").click();
+    h.run();
+    let after: Vec<(String, f32)> = h
+        .state()
+        .widget_rects()
+        .into_iter()
+        .filter(|(n, _)| n.starts_with("plot_"))
+        .map(|(n, r)| (n, r.height()))
+        .collect();
+    println!("plots before: {before:?}\nafter Fewer, larger: {after:?}");
+    assert!(before.iter().all(|(_, h)| *h >= 90.0), "every plot area tall enough for five y ticks");
+    assert_eq!(after.len(), 4);
+    assert!(after.iter().all(|(_, h)| *h >= 190.0));
+    mask_view3d(&mut h);
+    println!("snapshot ui_large_plots; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
+    h.snapshot_options("ui_large_plots", &snapshot_options());
+}
+
+/// The platform history is asked for again after acks and every few seconds, without a click.
+#[test]
+fn history_is_kept_current_without_a_click() {
+    let mut h = Harness::builder().with_size(SIZE).with_step_dt(1.0 / 60.0).wgpu().build_eframe(|_cc| fed_app(10));
+    h.run_steps(10);
+    let asks =
+        |h: &Harness<'static, GroundApp>| h.state().sent().iter().filter(|m| **m == ClientMessage::History).count();
+    let before = asks(&h);
+    h.state_mut().apply(ServerMessage::Ack { id: 1, status: AckStatus::Received, reason: None });
+    h.state_mut().apply(ServerMessage::Ack { id: 1, status: AckStatus::Accepted, reason: None });
+    h.run_steps(30);
+    println!("history requests: {before} before, {} half a second after two acks", asks(&h));
+    assert_eq!(asks(&h), before + 1, "one request for the burst of acks");
 }

@@ -48,7 +48,10 @@ fn offscreen() -> Option<Offscreen> {
             println!("adapter: {} ({:?}, {:?})", i.name, i.backend, i.device_type);
             Some(o)
         }
-        Err(e) => panic!("adapters exist ({adapters:?}) but the off-screen renderer failed: {e}"),
+        Err(e) => panic!(
+            "adapters exist ({:?}) but the off-screen renderer failed: {e}",
+            available_adapters(wgpu::Backends::all())
+        ),
     }
 }
 

@@ -8,9 +8,18 @@ use shared::protocol::{AckStatus, ClientMessage};
 /// Rows drawn per list; the store keeps more (`store::MAX_EVENTS`), the newest first here.
 const ROWS: usize = 200;
 
+/// A row that wraps inside its column (never runs into the next one).
+fn wrapped(ui: &mut Ui, text: RichText) {
+    ui.add(egui::Label::new(text).wrap_mode(egui::TextWrapMode::Wrap));
+}
+
 impl GroundApp {
     pub(super) fn bottom_panel(&mut self, ui: &mut Ui) {
         ui.columns(3, |cols| {
+            for c in cols.iter_mut() {
+                // Each column's rows wrap at its own width.
+                c.set_max_width(c.available_width());
+            }
             self.events_column(&mut cols[0]);
             self.sent_column(&mut cols[1]);
             self.history_column(&mut cols[2]);
@@ -25,7 +34,7 @@ impl GroundApp {
             }
             for e in self.store.events.iter().rev().take(ROWS) {
                 let c = style::event_colour(e.kind);
-                ui.label(RichText::new(format!("{:8.2} s  {:?}: {}", e.t_s, e.kind, e.message)).color(c).small());
+                wrapped(ui, RichText::new(format!("{:8.2} s  {:?}: {}", e.t_s, e.kind, e.message)).color(c).small());
             }
         });
     }
@@ -44,7 +53,7 @@ impl GroundApp {
                     (style::ack_colour(s.status), style::ack_word(s.status))
                 };
                 let reason = s.reason.as_ref().map_or(String::new(), |r| format!(": {r}"));
-                ui.label(RichText::new(format!("#{} {}  {w}{reason}", s.id, s.what)).color(c).small());
+                wrapped(ui, RichText::new(format!("#{} {}  {w}{reason}", s.id, s.what)).color(c).small());
             }
         });
     }
@@ -52,6 +61,7 @@ impl GroundApp {
     fn history_column(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
             ui.label(RichText::new(format!("Platform history ({})", self.store.history.len())).strong());
+            // Kept current by itself (after every ack, and every few seconds); this asks now.
             let b = ui.small_button("refresh");
             if self.track("history_refresh", b).clicked() {
                 self.send(ClientMessage::History);
@@ -59,7 +69,7 @@ impl GroundApp {
         });
         egui::ScrollArea::vertical().id_salt("history_scroll").auto_shrink(false).show(ui, |ui| {
             if self.store.history.is_empty() {
-                ui.label(RichText::new("empty (refresh to ask)").color(style::DIM));
+                ui.label(RichText::new("no commands yet this session").color(style::DIM));
             }
             for h in self.store.history.iter().rev().take(ROWS) {
                 let reason = h.reason.as_ref().map_or(String::new(), |r| format!(": {r}"));
@@ -70,7 +80,7 @@ impl GroundApp {
                     super::describe(&h.command),
                     style::ack_word(h.status)
                 );
-                ui.label(RichText::new(text).color(style::ack_colour(h.status)).small());
+                wrapped(ui, RichText::new(text).color(style::ack_colour(h.status)).small());
             }
         });
     }

@@ -1,5 +1,7 @@
-//! The command panels (left side): connection and role, modes, gains, set-point, mass
-//! properties, excitation, wheel bias and attitude source, thruster pulse, interlocks, replay.
+//! The command panels (left side): the live rig's readouts (wheels, gimbals, tilt, mode
+//! sequence, momentum), connection and role, modes, gains (with the set in force), set-point,
+//! mass properties, excitation, wheel bias and attitude source, thruster pulse, interlocks,
+//! replay. While replaying everything but SAFE NOW / ABORT is greyed out, with the reason.
 
 use super::checks::{self, TILT_MARGIN_DEG};
 use super::status::{interlock_name, tripped};
@@ -7,6 +9,7 @@ use super::{GroundApp, style};
 use egui::{RichText, TextEdit, Ui};
 use shared::mode::{AttitudeSource, Command, GainSet, Interlock, Mode};
 use shared::protocol::{ClientMessage, MAX_RATE_HZ, MAX_TOKEN_BYTES, MIN_RATE_HZ, N_VALVES, Role};
+use shared::telemetry::SequencePhase;
 
 /// Width of a number field [points].
 const FIELD_W: f32 = 48.0;
@@ -22,28 +25,156 @@ pub const MODE_BUTTONS: [(Mode, &str); 7] = [
     (Mode::MoiId, "MOI-ID"),
 ];
 
+/// Red below `warn`, amber below twice it, else plain.
+fn margin_colour(v: f64, warn: f64) -> egui::Color32 {
+    if v < warn {
+        style::DANGER
+    } else if v < 2.0 * warn {
+        style::WARN
+    } else {
+        egui::Color32::PLACEHOLDER
+    }
+}
+
 /// A number field tied to its label (the label is its accessible name).
 fn num_field(ui: &mut Ui, label: &str, text: &mut String) -> egui::Response {
     let l = ui.label(label);
     ui.add(TextEdit::singleline(text).desired_width(FIELD_W)).labelled_by(l.id)
 }
 
-fn section(ui: &mut Ui, title: &str, open: bool, body: impl FnOnce(&mut Ui)) {
-    egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(open).show(ui, body);
+/// A collapsible section; returns its header's rectangle (for `widget_rects`).
+fn section(ui: &mut Ui, title: &str, open: bool, body: impl FnOnce(&mut Ui)) -> egui::Rect {
+    egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(open).show(ui, body).header_response.rect
 }
+
+/// A value in rpm from rad/s.
+fn rpm(rad_s: f64) -> f64 {
+    rad_s * 30.0 / std::f64::consts::PI
+}
+
+/// While replaying, only SAFE NOW and ABORT act (on the live rig); the rest is greyed out with
+/// this reason, as the platform would refuse it.
+const REPLAY_LOCK: &str = "replaying: only SAFE NOW and ABORT act on the live rig (back to live to command)";
 
 impl GroundApp {
     pub(super) fn command_panels(&mut self, ui: &mut Ui) {
-        section(ui, "Connection and role", true, |ui| self.connection_panel(ui));
-        section(ui, "Mode", true, |ui| self.mode_panel(ui));
-        section(ui, "Gains (Eq. 11)", true, |ui| self.gains_panel(ui));
-        section(ui, "Attitude set-point", true, |ui| self.target_panel(ui));
-        section(ui, "Mass properties (Eq. 7-9)", true, |ui| self.moi_panel(ui));
-        section(ui, "Excitation", false, |ui| self.excitation_panel(ui));
-        section(ui, "Wheels, estimator, thrusters", false, |ui| self.misc_panel(ui));
-        section(ui, "Interlocks", false, |ui| self.interlock_panel(ui));
-        section(ui, "Replay", true, |ui| self.replay_panel(ui));
-        section(ui, "Diagnosis reports", false, |ui| self.reports_panel(ui));
+        let commanding = !self.store.replaying;
+        let mut sections: Vec<(&str, egui::Rect)> = Vec::new();
+        sections.push(("live", section(ui, "Live rig", true, |ui| self.live_panel(ui))));
+        sections.push(("connection", section(ui, "Connection and role", true, |ui| self.connection_panel(ui))));
+        sections.push(("mode", section(ui, "Mode", true, |ui| self.mode_panel(ui))));
+        let mut locked = |ui: &mut Ui, title: &str, slug: &'static str, open: bool, f: &mut dyn FnMut(&mut Ui)| {
+            let r = section(ui, title, open, |ui| {
+                ui.add_enabled_ui(commanding, |ui| f(ui)).response.on_disabled_hover_text(REPLAY_LOCK);
+            });
+            sections.push((slug, r));
+        };
+        locked(ui, "Gains (Eq. 11)", "gains", true, &mut |ui| self.gains_panel(ui));
+        locked(ui, "Attitude set-point", "target", true, &mut |ui| self.target_panel(ui));
+        locked(ui, "Mass properties (Eq. 7-9)", "moi", false, &mut |ui| self.moi_panel(ui));
+        locked(ui, "Excitation", "excitation", false, &mut |ui| self.excitation_panel(ui));
+        locked(ui, "Wheels, estimator, thrusters", "misc", false, &mut |ui| self.misc_panel(ui));
+        locked(ui, "Interlocks", "interlocks", false, &mut |ui| self.interlock_panel(ui));
+        sections.push(("replay", section(ui, "Replay", true, |ui| self.replay_panel(ui))));
+        sections.push(("reports", section(ui, "Diagnosis reports", false, |ui| self.reports_panel(ui))));
+        for (slug, r) in sections {
+            self.rects.push((format!("section_{slug}"), r));
+        }
+    }
+
+    /// The live rig's numbers an operator watches: wheels against their targets and trip,
+    /// gimbals, tilt, the mode sequence, momentum management, with its buttons.
+    fn live_panel(&mut self, ui: &mut Ui) {
+        let Some(t) = self.store.latest else {
+            ui.label(RichText::new("no live telemetry").color(style::DIM));
+            return;
+        };
+        let seq = t.sequence;
+        let m = t.momentum;
+        let sequencing = seq.phase != SequencePhase::None;
+        egui::Grid::new("live_grid").num_columns(7).spacing([8.0, 2.0]).striped(true).show(ui, |ui| {
+            for h in ["", "Ω [rpm]", "target", "margin", "γ [deg]", "target", "margin"] {
+                ui.label(RichText::new(h).color(style::DIM).small());
+            }
+            ui.end_row();
+            for k in 0..4 {
+                ui.label(format!("{}", k + 1));
+                ui.label(RichText::new(format!("{:+.0}", rpm(t.wheel_speed_rad_s[k]))).monospace());
+                let target = if sequencing { format!("{:+.0}", rpm(seq.wheel_target_rad_s[k])) } else { "—".into() };
+                ui.label(RichText::new(target).monospace().color(style::DIM));
+                let margin = rpm(m.wheel_margin_rad_s[k]);
+                ui.label(RichText::new(format!("{margin:.0}")).monospace().color(margin_colour(margin, 500.0)));
+                ui.label(RichText::new(format!("{:+.1}", t.gamma_rad[k].to_degrees())).monospace());
+                let gt =
+                    if sequencing { format!("{:+.1}", seq.gimbal_target_rad[k].to_degrees()) } else { "—".into() };
+                ui.label(RichText::new(gt).monospace().color(style::DIM));
+                let gm = m.gimbal_margin_rad[k].to_degrees();
+                ui.label(RichText::new(format!("{gm:.1}")).monospace().color(margin_colour(gm, 3.0)));
+                ui.end_row();
+            }
+        });
+        ui.label(
+            RichText::new("margin: to the overspeed trip [rpm] / to the gimbal travel trip [deg]")
+                .color(style::DIM)
+                .small(),
+        );
+        let limit = self.store.platform.as_ref().map(|p| p.tilt_limit_deg);
+        let tilt = t.health.tilt_rad.to_degrees();
+        ui.horizontal(|ui| {
+            let text = match limit {
+                Some(l) => format!("tilt {tilt:.2}° (trip {l:.0}°, margin {:.1}°)", l - tilt),
+                None => format!("tilt {tilt:.2}°"),
+            };
+            ui.label(RichText::new(text).monospace());
+        });
+        match super::status::sequence_text(&seq) {
+            Some(text) => {
+                ui.label(RichText::new(text).color(style::WARN).strong());
+                let bar =
+                    egui::ProgressBar::new(seq.progress.clamp(0.0, 1.0) as f32).show_percentage().desired_height(12.0);
+                let r = ui.add(bar);
+                self.rects.push(("sequence_progress".to_string(), r.rect));
+            }
+            None => {
+                // The same rows as a sequence takes, so the panels below do not jump when one
+                // starts or ends (an operator's click lands where it was aimed).
+                ui.label(RichText::new("no mode sequence running").color(style::DIM));
+                ui.add_enabled(false, egui::ProgressBar::new(0.0).desired_height(12.0));
+            }
+        }
+        ui.horizontal_wrapped(|ui| {
+            let ttt = m.time_to_trip_s.map_or("no trip in sight".to_string(), |s| format!("trip in {s:.0} s"));
+            let c = if m.time_to_trip_s.is_some_and(|s| s < 60.0) { style::DANGER } else { style::DIM };
+            ui.label(RichText::new(ttt).color(c));
+            ui.label(format!("{} dumps", m.dumps));
+            ui.label(if m.auto_dump {
+                RichText::new("auto dump on").color(style::OK)
+            } else {
+                RichText::new("auto dump off").color(style::DIM)
+            });
+        });
+        ui.add_enabled_ui(!self.store.replaying, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                let b = ui.add_enabled(sequencing, egui::Button::new("Cancel sequence"));
+                if self.track("cancel_sequence", b).on_hover_text("stop the spin-up / slew / spin-down where it is").clicked() {
+                    self.command(Command::CancelSequence);
+                }
+                let b = ui.button("Momentum dump…");
+                if self.track("momentum_dump", b).on_hover_text("thrusters hold attitude while the wheels return to their operating speeds").clicked() {
+                    self.ask_confirm(
+                        Command::MomentumDump { confirm: true },
+                        "Dump the cluster's momentum: the cold-gas thrusters fire to hold attitude while the wheels and gimbals return to their operating point.".into(),
+                    );
+                }
+                let label = if m.auto_dump { "Auto dump: on" } else { "Auto dump: off" };
+                let b = ui.add(egui::Button::new(label).selected(m.auto_dump));
+                if self.track("auto_dump", b).on_hover_text("dump by itself when a margin falls below the configured level").clicked() {
+                    self.command(Command::SetAutoDump { enabled: !m.auto_dump });
+                }
+            });
+        })
+        .response
+        .on_disabled_hover_text(REPLAY_LOCK);
     }
 
     fn connection_panel(&mut self, ui: &mut Ui) {
@@ -71,7 +202,10 @@ impl GroundApp {
         });
         ui.horizontal(|ui| {
             let l = ui.label("Operator token");
-            ui.add(TextEdit::singleline(&mut self.forms.token).password(true).desired_width(120.0)).labelled_by(l.id);
+            let r = ui
+                .add(TextEdit::singleline(&mut self.forms.token).password(true).desired_width(120.0))
+                .labelled_by(l.id);
+            self.rects.push(("token_field".to_string(), r.rect));
             let b = ui.button("Authenticate");
             if self.track("authenticate", b).clicked() {
                 let t = self.forms.token.trim().to_string();
@@ -97,7 +231,7 @@ impl GroundApp {
             }
         });
         let (c, t) = if self.store.replaying {
-            (style::WARN, "replaying: commanding is off (back to live first)")
+            (style::WARN, "replaying: only SAFE NOW / ABORT act on the live rig")
         } else if self.holds_authority() {
             (style::OK, "you hold command authority")
         } else if self.store.role == Some(Role::Operator) {
@@ -110,9 +244,19 @@ impl GroundApp {
 
     fn mode_panel(&mut self, ui: &mut Ui) {
         let current = self.store.latest.as_ref().map(|t| t.mode);
+        let target = self.store.latest.as_ref().and_then(|t| t.sequence.target);
+        let commanding = !self.store.replaying;
         ui.horizontal_wrapped(|ui| {
             for (mode, label) in MODE_BUTTONS {
-                let b = ui.add(egui::Button::new(label).selected(current == Some(mode)));
+                // The mode being sequenced to is marked too, with its progress on hover.
+                let text = if target == Some(mode) && current != Some(mode) {
+                    format!("{label} …")
+                } else {
+                    label.to_string()
+                };
+                let b = ui
+                    .add_enabled(commanding, egui::Button::new(text).selected(current == Some(mode)))
+                    .on_disabled_hover_text(REPLAY_LOCK);
                 let b = self.track(&format!("mode_{}", mode.name()), b);
                 if b.clicked() {
                     if mode == Mode::Thrusters {
@@ -126,9 +270,15 @@ impl GroundApp {
                 }
             }
         });
+        if !commanding {
+            ui.label(
+                RichText::new("SAFE NOW and ABORT act on the live rig during the replay").color(style::WARN).small(),
+            );
+        }
         ui.horizontal(|ui| {
             let b = ui.add(egui::Button::new(RichText::new("SAFE NOW").strong()).fill(style::DANGER_FILL));
-            if self.track("safe_now", b).on_hover_text("go to Safe now").clicked() {
+            if self.track("safe_now", b).on_hover_text("go to Safe now (the live rig, also while replaying)").clicked()
+            {
                 self.command(Command::Safe);
             }
             let b = ui.add(egui::Button::new(RichText::new("ABORT").strong()).fill(style::DANGER_FILL));
@@ -140,18 +290,50 @@ impl GroundApp {
     }
 
     fn gains_panel(&mut self, ui: &mut Ui) {
+        let mut fields = Vec::new();
         egui::Grid::new("gains_grid").num_columns(6).spacing([4.0, 2.0]).show(ui, |ui| {
             for (k, ax) in ["x", "y", "z"].iter().enumerate() {
-                num_field(ui, &format!("Gp {ax}"), &mut self.forms.gp[k]);
+                let r = num_field(ui, &format!("Gp {ax}"), &mut self.forms.gp[k]);
+                fields.push((format!("gain_gp_{ax}"), r.rect));
             }
             ui.end_row();
             for (k, ax) in ["x", "y", "z"].iter().enumerate() {
-                num_field(ui, &format!("Gr {ax}"), &mut self.forms.gr[k]);
+                let r = num_field(ui, &format!("Gr {ax}"), &mut self.forms.gr[k]);
+                fields.push((format!("gain_gr_{ax}"), r.rect));
             }
             ui.end_row();
-            num_field(ui, "γ", &mut self.forms.gamma);
+            let r = num_field(ui, "γ", &mut self.forms.gamma);
+            fields.push(("gain_gamma".to_string(), r.rect));
             ui.end_row();
         });
+        self.rects.extend(fields);
+        // The gains the controller flies now, read back from the platform.
+        if let Some(t) = self.store.latest.as_ref() {
+            let g = t.gains;
+            let text = format!(
+                "in force: Gp {:?}  Gr {:?}  γ {}",
+                g.gp.map(|v| (v * 1000.0).round() / 1000.0),
+                g.gr.map(|v| (v * 1000.0).round() / 1000.0),
+                (g.gamma * 1000.0).round() / 1000.0
+            );
+            let r = ui.label(RichText::new(text).monospace().small());
+            self.rects.push(("gains_in_force".to_string(), r.rect));
+            if t.gains_fixed {
+                ui.label(
+                    RichText::new(format!(
+                        "{} mode flies the fixed [thruster_gains], sized for the thrusters' authority: Send gains changes the RW / CMG / VSCMG set only",
+                        t.mode.name()
+                    ))
+                    .color(style::WARN)
+                    .small(),
+                );
+            }
+            if ui.small_button("Edit these").on_hover_text("copy the gains in force into the fields").clicked() {
+                self.forms.gp = g.gp.map(|v| format!("{v}"));
+                self.forms.gr = g.gr.map(|v| format!("{v}"));
+                self.forms.gamma = format!("{}", g.gamma);
+            }
+        }
         ui.label(RichText::new("needs Gp, Gr > 0 and max Gp ≤ 2γ").color(style::DIM).small());
         let b = ui.button("Send gains");
         if self.track("gains_send", b).clicked() {
@@ -331,7 +513,7 @@ impl GroundApp {
     }
 
     fn interlock_panel(&mut self, ui: &mut Ui) {
-        let health = self.store.shown().map(|t| t.health);
+        let health = self.store.latest.as_ref().map(|t| t.health);
         egui::Grid::new("interlocks_grid").num_columns(3).spacing([8.0, 2.0]).show(ui, |ui| {
             for i in Interlock::ALL {
                 let over = health.is_some_and(|h| h.overridden[i.index()]);

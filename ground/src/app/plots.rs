@@ -2,11 +2,13 @@
 //! wheel speeds, gimbal angles, the wheel and gimbal commands, Ω̇_c (Fig. 21), the mass-property
 //! estimates and the regressor's condition number (Figs 16-17), the tilt. One time window and
 //! pause for all; the time cursor is linked, so hovering one plot marks the same t on all.
+//! Each plot has y ticks with its unit; "Fewer, larger" shows only the essentials, taller. A
+//! time step over the gap threshold breaks a line (a seek or a lost link shows as a gap).
 
-use super::{GroundApp, style};
+use super::{GroundApp, PlotStat, style};
 use crate::store::Channel;
 use egui::{RichText, Ui};
-use egui_plot::{Line, Plot};
+use egui_plot::{AxisHints, GridInput, GridMark, Line, Plot};
 use std::collections::VecDeque;
 
 /// The time-window slider's range [s].
@@ -15,8 +17,16 @@ const WINDOW_MAX_S: f64 = 600.0;
 /// Most points drawn per line; a longer window is decimated keeping each bucket's min and max,
 /// so spikes stay visible.
 const MAX_LINE_POINTS: usize = 1200;
-/// Smallest plot height [points].
-const MIN_PLOT_H: f32 = 60.0;
+/// Smallest plot height [points]: tall enough for four or five labelled y ticks.
+const MIN_PLOT_H: f32 = 130.0;
+/// Smallest plot height with "fewer, larger plots" [points].
+const LARGE_PLOT_H: f32 = 230.0;
+/// The plots "fewer, larger plots" shows (slugs of [`groups`]).
+const ESSENTIAL: [&str; 4] = ["attitude", "wheel_speed", "gimbal_angle", "tilt"];
+/// A time step between two points larger than this breaks the line [s] (with decimation, at
+/// least three buckets): a gap (a seek, back to live after a lost link) shows as a gap, never a
+/// straight line across it.
+const MIN_GAP_S: f64 = 1.0;
 /// Line colours, one per axis or unit.
 const COLOURS: [egui::Color32; 6] = [
     egui::Color32::from_rgb(235, 90, 80),
@@ -30,21 +40,51 @@ const COLOURS: [egui::Color32; 6] = [
 /// The plots: a title, its channels, and whether it is shown at first (the paper's figures:
 /// attitude and rates, wheel speeds, gimbal angles, Ω̇_c of Fig. 21, the estimates of Fig. 16 and
 /// the condition number of Fig. 17).
-fn groups() -> Vec<(&'static str, &'static str, Vec<Channel>, bool)> {
+/// Each: slug, title, y-axis unit, channels, shown at first.
+type Group = (&'static str, &'static str, &'static str, Vec<Channel>, bool);
+
+fn groups() -> Vec<Group> {
     let four = |f: fn(usize) -> Channel| (0..4).map(f).collect::<Vec<_>>();
     vec![
-        ("attitude", "attitude [deg]", (0..3).map(Channel::Euler).collect(), true),
-        ("rates", "rates [deg/s]", (0..3).map(Channel::Rate).collect(), true),
-        ("wheel_speed", "wheel speed [rpm]", four(Channel::WheelSpeed), true),
-        ("gimbal_angle", "gimbal angle [deg]", four(Channel::Gimbal), true),
-        ("wheel_torque_cmd", "wheel torque cmd [mN m]", four(Channel::WheelTorque), false),
-        ("gimbal_rate_cmd", "gimbal rate cmd [deg/s]", four(Channel::GimbalRateCmd), false),
-        ("wheel_accel_cmd", "wheel accel cmd [rad/s²] (Fig. 21)", four(Channel::WheelAccelCmd), true),
-        ("moi_x", "MOI X [kg m²] (Fig. 16)", (0..6).map(Channel::Moi).collect(), true),
-        ("moi_mgr", "MOI mg r [N m]", (6..9).map(Channel::Moi).collect(), false),
-        ("condition", "condition number (Fig. 17)", vec![Channel::Condition], true),
-        ("tilt", "tilt [deg]", vec![Channel::Tilt], false),
+        ("attitude", "attitude", "deg", (0..3).map(Channel::Euler).collect(), true),
+        ("rates", "rates", "deg/s", (0..3).map(Channel::Rate).collect(), true),
+        ("wheel_speed", "wheel speed", "rpm", four(Channel::WheelSpeed), true),
+        ("gimbal_angle", "gimbal angle", "deg", four(Channel::Gimbal), true),
+        ("wheel_torque_cmd", "wheel torque cmd", "mN m", four(Channel::WheelTorque), false),
+        ("gimbal_rate_cmd", "gimbal rate cmd", "deg/s", four(Channel::GimbalRateCmd), false),
+        ("wheel_accel_cmd", "wheel accel cmd (Fig. 21)", "rad/s²", four(Channel::WheelAccelCmd), false),
+        ("moi_x", "MOI X (Fig. 16)", "kg m²", (0..6).map(Channel::Moi).collect(), false),
+        ("moi_mgr", "MOI mg r", "N m", (6..9).map(Channel::Moi).collect(), false),
+        ("condition", "condition number (Fig. 17)", "", vec![Channel::Condition], false),
+        ("tilt", "tilt", "deg", vec![Channel::Tilt], true),
     ]
+}
+
+/// Y grid marks at 1-2-5 steps, about five over the shown range (egui_plot's own spacer steps
+/// by powers of ten, which on a plot this tall labels little more than 0).
+pub fn nice_marks(input: GridInput) -> Vec<GridMark> {
+    let (lo, hi) = input.bounds;
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return Vec::new();
+    }
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
+    let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+    (first..=last).map(|k| GridMark { value: k as f64 * step, step_size: step }).collect()
+}
+
+/// Splits time-ordered points into runs with no step over `gap_s`.
+pub fn segments(points: &[[f64; 2]], gap_s: f64) -> Vec<Vec<[f64; 2]>> {
+    let mut out: Vec<Vec<[f64; 2]>> = Vec::new();
+    for p in points {
+        match out.last_mut() {
+            Some(seg) if seg.last().is_some_and(|q| p[0] - q[0] <= gap_s) => seg.push(*p),
+            _ => out.push(vec![*p]),
+        }
+    }
+    out
 }
 
 /// Number of plots in [`groups`].
@@ -54,7 +94,7 @@ pub const N_GROUPS: usize = 11;
 pub fn default_shown() -> [bool; N_GROUPS] {
     let mut s = [false; N_GROUPS];
     for (k, g) in groups().iter().enumerate().take(N_GROUPS) {
-        s[k] = g.3;
+        s[k] = g.4;
     }
     s
 }
@@ -99,62 +139,129 @@ pub fn window_points(s: &VecDeque<[f64; 2]>, t0: f64, t1: f64, max: usize) -> Ve
 }
 
 impl GroundApp {
+    /// Indexes into [`groups`] of the plots drawn now.
+    fn shown_groups(&self) -> Vec<usize> {
+        let g = groups();
+        (0..N_GROUPS)
+            .filter(|&k| if self.plot.large { ESSENTIAL.contains(&g[k].0) } else { self.plot.shown[k] })
+            .collect()
+    }
+
+    /// The channels of the plots drawn now (what a seek refills).
+    pub(super) fn plotted_channels(&self) -> Vec<Channel> {
+        let g = groups();
+        self.shown_groups().into_iter().flat_map(|k| g[k].3.clone()).collect()
+    }
+
     pub(super) fn plots_panel(&mut self, ui: &mut Ui) {
         let t_now = self.store.shown().map(|t| t.t_s);
         let groups = groups();
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             let l = ui.label("window");
-            ui.add(
-                egui::Slider::new(&mut self.plot.window_s, WINDOW_MIN_S..=WINDOW_MAX_S)
-                    .logarithmic(true)
-                    .suffix(" s")
-                    .fixed_decimals(0),
-            )
-            .labelled_by(l.id);
+            let r = ui
+                .add(
+                    egui::Slider::new(&mut self.plot.window_s, WINDOW_MIN_S..=WINDOW_MAX_S)
+                        .logarithmic(true)
+                        .suffix(" s")
+                        .fixed_decimals(0),
+                )
+                .labelled_by(l.id);
+            self.rects.push(("plots_window".to_string(), r.rect));
             let paused = self.plot.paused_at_s.is_some();
             let b = ui.add(egui::Button::new(if paused { "Resume" } else { "Pause" }).selected(paused));
             if self.track("plots_pause", b).clicked() {
                 self.plot.paused_at_s = if paused { None } else { t_now.or(Some(0.0)) };
             }
-            if self.store.replaying {
-                ui.label(RichText::new("replay").color(style::WARN));
+            let b = ui
+                .add(egui::Button::new("Fewer, larger").selected(self.plot.large))
+                .on_hover_text("only attitude, wheel speeds, gimbal angles and tilt, each taller");
+            if self.track("plots_large", b).clicked() {
+                self.plot.large = !self.plot.large;
             }
-            ui.menu_button("plots…", |ui| {
+            let m = ui.menu_button("plots…", |ui| {
                 for (k, g) in groups.iter().enumerate().take(N_GROUPS) {
-                    ui.checkbox(&mut self.plot.shown[k], g.1);
+                    ui.checkbox(&mut self.plot.shown[k], format!("{} [{}]", g.1, g.2));
                 }
             });
+            self.rects.push(("plots_menu".to_string(), m.response.rect));
         });
+        if self.store.replaying {
+            let what = match self.store.replay.as_ref() {
+                Some(r) => format!("REPLAY of {}: recorded data", r.session),
+                None => "REPLAY: opening…".to_string(),
+            };
+            ui.label(RichText::new(what).color(egui::Color32::BLACK).background_color(style::WARN).strong());
+        } else {
+            ui.label(RichText::new("LIVE").color(style::OK).strong());
+        }
+        self.plot_stats.clear();
         let Some(t_end) = self.plot.paused_at_s.or(t_now) else {
-            style::placeholder(ui, "plots: waiting for telemetry");
+            let why = if self.store.replaying {
+                "plots: waiting for the replay's first frame"
+            } else {
+                "plots: waiting for telemetry"
+            };
+            style::placeholder(ui, why);
             return;
         };
         let series = self.store.shown_series();
         // The window ends now (or where paused); it starts at the first sample until it is full.
         let first = series.values().filter_map(|s| s.front().map(|p| p[0])).fold(f64::INFINITY, f64::min);
         let t0 = (t_end - self.plot.window_s).max(first.min(t_end - 1.0));
-        let shown: Vec<_> =
-            groups.iter().enumerate().filter(|(k, _)| self.plot.shown.get(*k) == Some(&true)).map(|(_, g)| g).collect();
+        let shown: Vec<&Group> = self.shown_groups().into_iter().map(|k| &groups[k]).collect();
         if shown.is_empty() {
             style::placeholder(ui, "no plots chosen (plots…)");
             return;
         }
         let n = shown.len() as f32;
+        let min_h = if self.plot.large { LARGE_PLOT_H } else { MIN_PLOT_H };
         let header_h = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
-        let h = ((ui.available_height() - n * (header_h + ui.spacing().item_spacing.y)) / n).max(MIN_PLOT_H);
+        let h = ((ui.available_height() - n * (header_h + 2.0 * ui.spacing().item_spacing.y)) / n).max(min_h);
+        // Decimation keeps a min and a max per bucket: points can be this far apart and still
+        // be one line.
+        let bucket_s = (t_end - t0) / (MAX_LINE_POINTS as f64 / 2.0);
+        let gap_s = MIN_GAP_S.max(3.0 * bucket_s);
         let link = egui::Id::unique("iacs_time_cursor");
+        let mut stats = Vec::new();
         egui::ScrollArea::vertical().id_salt("plots_scroll").show(ui, |ui| {
-            for (slug, title, chans, _) in shown {
+            for (slug, title, unit, chans, _) in shown {
                 ui.horizontal(|ui| {
-                    ui.label(RichText::new(*title).small().strong());
+                    let header = if unit.is_empty() { title.to_string() } else { format!("{title} [{unit}]") };
+                    ui.label(RichText::new(header).strong());
                     for (k, c) in chans.iter().enumerate() {
-                        ui.label(RichText::new(short(c)).small().color(COLOURS[k % COLOURS.len()]));
+                        ui.label(RichText::new(short(c)).color(COLOURS[k % COLOURS.len()]));
                     }
                 });
-                let lines: Vec<(String, Vec<[f64; 2]>)> = chans
+                let lines: Vec<(String, Vec<Vec<[f64; 2]>>)> = chans
                     .iter()
-                    .filter_map(|c| series.get(c).map(|s| (c.label(), window_points(s, t0, t_end, MAX_LINE_POINTS))))
+                    .filter_map(|c| {
+                        series
+                            .get(c)
+                            .map(|s| (c.label(), segments(&window_points(s, t0, t_end, MAX_LINE_POINTS), gap_s)))
+                    })
                     .collect();
+                let mut st = PlotStat {
+                    slug: slug.to_string(),
+                    points: 0,
+                    t_min: None,
+                    t_max: None,
+                    window: [t0, t_end],
+                    max_step_s: 0.0,
+                    segments: 0,
+                };
+                for seg in lines.iter().flat_map(|(_, segs)| segs) {
+                    st.points += seg.len();
+                    st.segments += 1;
+                    for w in seg.windows(2) {
+                        st.max_step_s = st.max_step_s.max(w[1][0] - w[0][0]);
+                    }
+                    if let (Some(a), Some(b)) = (seg.first(), seg.last()) {
+                        st.t_min = Some(st.t_min.map_or(a[0], |m: f64| m.min(a[0])));
+                        st.t_max = Some(st.t_max.map_or(b[0], |m: f64| m.max(b[0])));
+                    }
+                }
+                stats.push(st);
+                let unit_owned = unit.to_string();
                 let r = Plot::new(*slug)
                     .height(h)
                     .link_cursor(link, [true, false])
@@ -163,16 +270,23 @@ impl GroundApp {
                     .allow_scroll(false)
                     .allow_boxed_zoom(false)
                     .auto_bounds([false, true])
-                    .y_axis_min_width(40.0)
+                    .custom_y_axes(vec![
+                        AxisHints::new_y().label(unit_owned).min_thickness(52.0).label_spacing(14.0..=22.0),
+                    ])
+                    .y_grid_spacer(nice_marks)
+                    .x_axis_label("t [s]")
                     .show(ui, |p| {
                         p.set_plot_bounds_x(t0..=t_end);
-                        for (k, (name, pts)) in lines.into_iter().enumerate() {
-                            p.line(Line::new(name, pts).color(COLOURS[k % COLOURS.len()]));
+                        for (k, (name, segs)) in lines.into_iter().enumerate() {
+                            for seg in segs {
+                                p.line(Line::new(name.clone(), seg).color(COLOURS[k % COLOURS.len()]));
+                            }
                         }
                     });
                 self.rects.push((format!("plot_{slug}"), r.response.rect));
             }
         });
+        self.plot_stats = stats;
     }
 }
 
@@ -201,13 +315,37 @@ mod tests {
     }
 
     #[test]
+    fn y_marks_step_by_one_two_five() {
+        let m = nice_marks(GridInput { bounds: (-120.0, 3100.0), base_step_size: 1.0 });
+        let v: Vec<f64> = m.iter().map(|g| g.value).collect();
+        println!("marks for -120..3100 rpm: {v:?}");
+        assert_eq!(v, vec![0.0, 1000.0, 2000.0, 3000.0]);
+        let m = nice_marks(GridInput { bounds: (88.0, 92.0), base_step_size: 0.1 });
+        assert_eq!(m.len(), 5, "88..92 deg in steps of 1");
+    }
+
+    #[test]
+    fn a_jump_in_time_breaks_the_line() {
+        let pts: Vec<[f64; 2]> =
+            (0..10).map(|i| [i as f64 * 0.05, 0.0]).chain((0..10).map(|i| [30.0 + i as f64 * 0.05, 1.0])).collect();
+        let segs = segments(&pts, 1.0);
+        println!(
+            "20 points with a 29.55 s jump: {} segments of {:?} points",
+            segs.len(),
+            segs.iter().map(Vec::len).collect::<Vec<_>>()
+        );
+        assert_eq!(segs.len(), 2);
+        assert!(segments(&[], 1.0).is_empty());
+    }
+
+    #[test]
     fn every_plotted_channel_is_a_stored_one() {
         let g = groups();
         assert_eq!(g.len(), N_GROUPS);
         let all = Channel::all();
-        let plotted: usize = g.iter().map(|(_, _, c, _)| c.len()).sum();
+        let plotted: usize = g.iter().map(|(_, _, _, c, _)| c.len()).sum();
         println!("{} plots, {plotted} lines, {} stored channels", g.len(), all.len());
-        assert!(g.iter().flat_map(|(_, _, c, _)| c).all(|c| all.contains(c)));
+        assert!(g.iter().flat_map(|(_, _, _, c, _)| c).all(|c| all.contains(c)));
         assert_eq!(plotted, all.len(), "every stored channel has a plot");
     }
 }

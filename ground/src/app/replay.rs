@@ -1,9 +1,21 @@
-//! The replay panel: recorded sessions, open one, play/pause, speed, scrub, back to live. The
-//! 3-D view and the plots follow the replay through `Store::shown`.
+//! The replay panel: recorded sessions, open one, play/pause, speed, the timeline, back to
+//! live; and the replay header over the 3-D view. The 3-D view and the plots follow the replay
+//! through `Store::shown`; the top bar stays the live rig's.
+//!
+//! The timeline shows the platform's position (which follows the frames it sends) except while
+//! the operator drags it; a drag, a click or a key sends exactly one seek, to where it was let
+//! go, and nothing else ever does (no seek from a value the slider rounded or clamped).
 
 use super::{GroundApp, style};
 use egui::{RichText, Ui};
 use shared::protocol::{ClientMessage, MAX_REPLAY_SPEED, MIN_REPLAY_SPEED, ReplayAction};
+
+/// A timeline value the operator set, sent as a seek when the gesture ends.
+pub fn seek_on_release(r: &egui::Response) -> bool {
+    // A press on a slider starts a drag at once (it senses drags only), so a click is a drag
+    // that stops; a key press changes it while focused.
+    r.drag_stopped() || (r.changed() && r.has_focus() && !r.dragged())
+}
 
 impl GroundApp {
     pub(super) fn replay_panel(&mut self, ui: &mut Ui) {
@@ -15,65 +27,130 @@ impl GroundApp {
             if self.store.replaying {
                 let b = ui.add(egui::Button::new(RichText::new("Back to live").strong()).fill(style::DANGER_FILL));
                 if self.track("replay_close", b).clicked() {
-                    self.send(ClientMessage::ReplayClose);
+                    self.close_replay();
                 }
             }
         });
         let mut open = None;
-        egui::ScrollArea::vertical().id_salt("sessions").max_height(110.0).show(ui, |ui| {
-            if self.store.sessions.is_empty() {
+        let sessions = self.store.sessions.clone();
+        egui::ScrollArea::vertical().id_salt("sessions").max_height(120.0).show(ui, |ui| {
+            if sessions.is_empty() {
                 ui.label(RichText::new("no sessions listed").color(style::DIM));
             }
-            for s in &self.store.sessions {
+            for s in &sessions {
                 ui.horizontal(|ui| {
                     let d = s.duration_s.map_or("—".to_string(), |d| format!("{d:.0} s"));
                     let live = if s.live { " (live)" } else { "" };
-                    if ui.small_button("Open").on_hover_text(&s.name).clicked() {
+                    let b = ui.small_button("Open").on_hover_text(&s.name);
+                    if self.track(&format!("session_open_{}", s.name), b).clicked() {
                         open = Some(s.name.clone());
                     }
-                    ui.label(RichText::new(format!("{}{live}, {d}, {} kB", s.name, s.bytes / 1024)).small());
+                    ui.add(
+                        egui::Label::new(
+                            RichText::new(format!("{}{live}, {d}, {} kB", s.name, s.bytes / 1024)).small(),
+                        )
+                        .truncate(),
+                    );
                 });
             }
         });
         if let Some(session) = open {
-            self.replay = Default::default();
-            self.send(ClientMessage::ReplayOpen { session });
+            self.open_replay(session);
         }
-        let Some((session, playing, speed, t_s, duration_s)) = self.store.replay.clone() else { return };
-        ui.label(RichText::new(format!("replaying {session}")).color(style::WARN));
+        if self.store.replaying && self.store.replay.is_none() {
+            ui.label(RichText::new("opening the session…").color(style::WARN));
+        }
+        let Some(info) = self.store.replay.clone() else { return };
+        ui.add(egui::Label::new(RichText::new(format!("replaying {}", info.session)).color(style::WARN)).truncate());
         ui.horizontal(|ui| {
-            let (label, action) = if playing { ("Pause", ReplayAction::Pause) } else { ("Play", ReplayAction::Play) };
+            let (label, action) =
+                if info.playing { ("Pause replay", ReplayAction::Pause) } else { ("Play replay", ReplayAction::Play) };
             let b = ui.button(label);
             if self.track("replay_play", b).clicked() {
                 self.send(ClientMessage::ReplayControl { control: action });
             }
-            let mut v = self.replay.speed.unwrap_or(speed).clamp(MIN_REPLAY_SPEED, MAX_REPLAY_SPEED);
+            let mut v = self.replay.speed.unwrap_or(info.speed).clamp(MIN_REPLAY_SPEED, MAX_REPLAY_SPEED);
             let l = ui.label("speed");
             let r = ui
                 .add(egui::Slider::new(&mut v, MIN_REPLAY_SPEED..=MAX_REPLAY_SPEED).logarithmic(true).suffix("×"))
                 .labelled_by(l.id);
-            self.replay.speed = Some(v);
-            // One message per gesture: when a drag ends, or on a click or keyboard change.
-            if r.drag_stopped() || (r.changed() && !r.dragged()) {
+            self.rects.push(("replay_speed".to_string(), r.rect));
+            if r.dragged() || r.changed() {
+                self.replay.speed = Some(v);
+            }
+            if seek_on_release(&r) {
                 self.send(ClientMessage::ReplayControl { control: ReplayAction::Speed { factor: v } });
             }
-            if !r.dragged() && !r.changed() {
+            if !r.dragged() && !r.has_focus() {
                 self.replay.speed = None;
             }
         });
-        let mut t = self.replay.seek_s.unwrap_or(t_s).clamp(0.0, duration_s.max(0.0));
+        let max = info.duration_s.max(0.0);
+        let shown_pos = self.store.replay_position().unwrap_or(0.0);
+        let mut t = self.replay.seek_s.unwrap_or(shown_pos).clamp(0.0, max);
         ui.horizontal(|ui| {
             let l = ui.label("t [s]");
-            let r = ui.add(egui::Slider::new(&mut t, 0.0..=duration_s.max(0.0)).fixed_decimals(1)).labelled_by(l.id);
+            // No rounding of the value: what is sent is where the pointer let go.
+            let r = ui
+                .add(egui::Slider::new(&mut t, 0.0..=max).show_value(false).clamping(egui::SliderClamping::Always))
+                .labelled_by(l.id);
             self.rects.push(("replay_timeline".to_string(), r.rect));
-            self.replay.seek_s = Some(t);
-            if r.drag_stopped() || (r.changed() && !r.dragged()) {
-                self.send(ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s: t } });
+            if r.dragged() {
+                self.replay.seek_s = Some(t);
             }
-            if !r.dragged() && !r.changed() {
+            if seek_on_release(&r) {
+                self.replay.seek_s = None;
+                self.seek(t);
+            } else if !r.dragged() {
                 self.replay.seek_s = None;
             }
-            ui.label(format!("/ {duration_s:.1}"));
+            let pos = self.replay.seek_s.unwrap_or(shown_pos);
+            let r = ui.label(RichText::new(format!("{pos:.2} / {max:.2} s")).monospace());
+            self.rects.push(("replay_position".to_string(), r.rect));
         });
+        ui.horizontal(|ui| {
+            for (label, dt) in [("-10 s", -10.0), ("-1 s", -1.0), ("+1 s", 1.0), ("+10 s", 10.0)] {
+                let b = ui.small_button(label);
+                if self.track(&format!("replay_step_{dt}"), b).clicked() {
+                    self.seek((shown_pos + dt).clamp(0.0, max));
+                }
+            }
+        });
+    }
+
+    /// Over the 3-D view while replaying: what is shown is a recording, which one, where.
+    pub(super) fn replay_header(&mut self, ui: &mut Ui) {
+        let frame = egui::Frame::new().fill(style::WARN).inner_margin(4.0).corner_radius(3.0);
+        let r = frame.show(ui, |ui| {
+            ui.set_width(ui.available_width());
+            ui.horizontal_wrapped(|ui| {
+                let black = egui::Color32::BLACK;
+                ui.label(RichText::new("REPLAY").color(black).strong().size(16.0));
+                match (&self.store.replay, &self.store.latest_replay) {
+                    (None, _) => {
+                        ui.label(RichText::new("opening the session…").color(black));
+                    }
+                    (Some(info), f) => {
+                        ui.add(egui::Label::new(RichText::new(&info.session).color(black)).truncate());
+                        let state = if info.playing { format!("playing {}×", info.speed) } else { "paused".into() };
+                        ui.label(RichText::new(state).color(black));
+                        match f {
+                            Some(f) => ui.label(
+                                RichText::new(format!(
+                                    "recorded t {:.2} s of {:.1} s, mode {}",
+                                    f.t_s,
+                                    info.duration_s,
+                                    f.mode.name().to_uppercase()
+                                ))
+                                .color(black)
+                                .strong(),
+                            ),
+                            None => ui.label(RichText::new("waiting for the first frame").color(black)),
+                        };
+                    }
+                }
+            });
+        });
+        self.rects.push(("replay_header".to_string(), r.response.rect));
     }
 }

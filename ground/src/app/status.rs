@@ -1,5 +1,6 @@
-//! The top bar, always visible: the link, this client's role and authority, the mode, the rig
-//! time, the interlocks, and the last refusal.
+//! The top bar, always visible and always the live rig's (also while replaying): the link, this
+//! client's role and authority, the live mode and mode sequence, the rig time, the interlocks,
+//! and the last refusal.
 
 use super::GroundApp;
 use super::checks::TILT_MARGIN_DEG;
@@ -8,7 +9,7 @@ use crate::link::Status;
 use egui::RichText;
 use shared::mode::Interlock;
 use shared::protocol::Role;
-use shared::telemetry::Health;
+use shared::telemetry::{Health, Sequence, SequencePhase};
 
 /// An interlock's name for people.
 pub fn interlock_name(i: Interlock) -> &'static str {
@@ -28,6 +29,20 @@ pub fn tripped(h: &Health, i: Interlock) -> bool {
         Interlock::GimbalTravel => h.gimbal_travel,
         Interlock::LowSupplyPressure => h.low_supply_pressure,
     }
+}
+
+/// A mode sequence in words, `None` when nothing is sequenced: "wheel spin-up -> CMG 45 %, 12 s left"
+/// (ASCII arrows: the default fonts of the native and test builds have no U+2192).
+pub fn sequence_text(s: &Sequence) -> Option<String> {
+    let phase = match s.phase {
+        SequencePhase::None => return None,
+        SequencePhase::SpinUp => "wheel spin-up",
+        SequencePhase::GimbalSlew => "gimbal slew",
+        SequencePhase::SpinDown => "wheel spin-down",
+        SequencePhase::MomentumDump => "momentum dump",
+    };
+    let target = s.target.map_or(String::new(), |m| format!(" -> {}", m.name().to_uppercase()));
+    Some(format!("{phase}{target} {:.0} %, {:.0} s left", 100.0 * s.progress.clamp(0.0, 1.0), s.time_left_s.max(0.0)))
 }
 
 impl GroundApp {
@@ -61,17 +76,24 @@ impl GroundApp {
             };
             ui.label(auth);
             ui.separator();
-            if let Some(t) = self.store.shown() {
-                ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong());
+            // Always the live rig, also while replaying (the replay has its own header).
+            if let Some(t) = self.store.latest.as_ref() {
+                ui.label(RichText::new("LIVE").color(style::OK).strong());
+                let r = ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
+                self.rects.push(("live_mode".to_string(), r.rect));
                 ui.label(format!("t {:.2} s", t.t_s));
+                if let Some(text) = sequence_text(&t.sequence) {
+                    ui.label(RichText::new(text).color(style::WARN).strong());
+                }
             } else {
-                ui.label(RichText::new("no telemetry").color(style::DIM));
+                ui.label(RichText::new("no live telemetry").color(style::DIM));
             }
             if self.store.replaying {
-                ui.label(RichText::new(" REPLAY ").color(egui::Color32::BLACK).background_color(style::WARN));
+                ui.label(RichText::new(" REPLAY open ").color(egui::Color32::BLACK).background_color(style::WARN))
+                    .on_hover_text("the 3-D view and the plots show a recording; this bar shows the live rig");
             }
             ui.label(
-                RichText::new(format!("{} frames, {} dropped", self.store.frames, self.store.dropped_frames))
+                RichText::new(format!("{} frames, {} live dropped", self.store.frames, self.store.dropped_frames))
                     .color(style::DIM),
             );
             ui.separator();
@@ -100,7 +122,7 @@ impl GroundApp {
     }
 
     fn interlock_badges(&self, ui: &mut egui::Ui) {
-        let Some(t) = self.store.shown() else { return };
+        let Some(t) = self.store.latest.as_ref() else { return };
         let h = &t.health;
         let limit = self.store.platform.as_ref().map(|p| p.tilt_limit_deg);
         ui.label(RichText::new("interlocks:").color(style::DIM));
