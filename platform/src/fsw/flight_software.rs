@@ -387,7 +387,9 @@ impl FlightSoftware {
         }
         let plan = match to {
             Mode::Cmg | Mode::Vscmg if slowest < min && !in_cluster_mode => Some((Mode::Rw, Plan::SpinUp)),
-            Mode::Cmg | Mode::Vscmg if slowest >= min && far(home) => {
+            // (between CMG and VSCMG no slew: either steering works anywhere inside the travel,
+            // and its null motion brings the gimbals home)
+            Mode::Cmg | Mode::Vscmg if slowest >= min && far(home) && !in_cluster_mode => {
                 Some((Mode::Vscmg, Plan::Slew(home, AfterSlew::Mode(to))))
             }
             Mode::Rw if in_cluster_mode && far(lock) => {
