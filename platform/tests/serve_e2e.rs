@@ -115,6 +115,27 @@ impl Client {
         panic!("no {what} within {secs} s");
     }
 
+    /// Like `until`, but `None` on time-out.
+    fn try_until(&mut self, secs: f64, mut f: impl FnMut(&Value) -> bool) -> Option<Value> {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            match self.ws.read() {
+                Ok(Message::Text(t)) => {
+                    let v: Value = serde_json::from_str(&t).expect("server sends JSON");
+                    if f(&v) {
+                        return Some(v);
+                    }
+                }
+                Ok(Message::Close(c)) => panic!("closed: {c:?}"),
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(e))
+                    if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
+                Err(e) => panic!("socket error: {e}"),
+            }
+        }
+        None
+    }
+
     fn of_type(&mut self, secs: f64, ty: &str) -> Value {
         self.until(secs, ty, |v| v["type"] == ty)
     }
@@ -171,12 +192,46 @@ fn mode_change_round_trip_with_ack_lifecycle() {
     let h = c.of_type(5.0, "history");
     println!("history: {}", h["entries"]);
     assert_eq!(h["entries"][0]["status"], "completed");
-    // A refused transition: CMG with the wheels at rest.
+    // CMG from RW with the wheels near rest: the platform sequences it (spin-up in RW, gimbal
+    // slew), and the ack completes only when the sequence ends in CMG, not on the way.
     c.send(json!({"type": "command", "id": 8, "command": {"command": "set_mode", "mode": "cmg"}}));
-    let r = c.ack(8, "rejected");
-    println!("cmg refused: {}", r["reason"]);
-    assert!(r["reason"].as_str().is_some_and(|s| s.contains("wheel momentum")));
-    assert_eq!(c.mode(), "rw");
+    c.ack(8, "accepted");
+    let seq = c.until(10.0, "the sequence towards cmg", |v| {
+        v["type"] == "telemetry" && v["frame"]["sequence"]["target"] == "cmg"
+    });
+    println!(
+        "cmg accepted: mode {} while {} (target {})",
+        seq["frame"]["mode"], seq["frame"]["sequence"]["phase"], seq["frame"]["sequence"]["target"]
+    );
+    let t0 = seq["frame"]["t_s"].as_f64().unwrap_or(0.0);
+    // Heartbeats meanwhile, as a ground station sends them (the link watchdog).
+    let mut done = None;
+    for _ in 0..50 {
+        c.send(json!({"type": "heartbeat"}));
+        done = c.try_until(2.0, |v| {
+            v["type"] == "ack" && v["id"] == 8 && (v["status"] == "completed" || v["status"] == "failed")
+        });
+        if done.is_some() {
+            break;
+        }
+    }
+    let done = done.expect("ack 8 completed or failed within 100 s");
+    let tel = c.of_type(5.0, "telemetry");
+    let t1 = tel["frame"]["t_s"].as_f64().unwrap_or(0.0);
+    println!(
+        "set_mode cmg: {} after about {:.1} s of rig time; mode now {}",
+        done["status"],
+        t1 - t0,
+        tel["frame"]["mode"]
+    );
+    assert_eq!(done["status"], "completed", "{done}");
+    assert_eq!(tel["frame"]["mode"], "cmg");
+    // A refused command: thrusters without the confirmation.
+    c.send(json!({"type": "command", "id": 9, "command": {"command": "set_mode", "mode": "thrusters"}}));
+    let r = c.ack(9, "rejected");
+    println!("thrusters refused: {}", r["reason"]);
+    assert!(r["reason"].as_str().is_some_and(|s| s.contains("confirm")));
+    assert_eq!(c.mode(), "cmg");
 }
 
 #[test]

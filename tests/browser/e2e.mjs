@@ -18,7 +18,7 @@
 // Usage: node e2e.mjs  (after scripts/build-web.sh and a build of the platform binary)
 import { chromium } from "playwright-core";
 import { spawn, spawnSync } from "node:child_process";
-import { mkdirSync, mkdtempSync, readFileSync, readdirSync, writeFileSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
 import { PNG } from "pngjs";
@@ -27,6 +27,8 @@ import WebSocket from "ws";
 const root = resolve(import.meta.dirname, "../..");
 const out = join(root, "target/browser-e2e");
 mkdirSync(out, { recursive: true });
+// Only this run's screenshots stay.
+for (const f of readdirSync(out)) if (f.endsWith(".png") || f === "figures.txt") rmSync(join(out, f));
 const work = mkdtempSync(join(tmpdir(), "iacs-browser-"));
 const sessions = join(work, "sessions");
 const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
