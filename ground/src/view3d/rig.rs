@@ -78,9 +78,11 @@ const THRUSTER_FORCE: [[f64; 3]; 8] = [
     [0.0, 1.0, 0.0],
 ];
 
-/// Radius of the gimbal motors' feet on the lower plate [m] (chosen: the units clear the drum
+/// Radius of the gimbal motors' feet on the lower plate [m] (chosen: with the gimbal axes in the
+/// platform's plane (Table 2 geometry) the frames sweep ±FRAME_HALF along them; at 0.34 m the inner
+/// corners reached into the drum. The units clear the drum
 /// and stay inside the rim at every γ).
-const UNIT_MOUNT_RADIUS_M: f64 = 0.34;
+const UNIT_MOUNT_RADIUS_M: f64 = 0.37;
 
 impl Default for RigGeometry {
     fn default() -> Self {
