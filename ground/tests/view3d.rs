@@ -235,10 +235,16 @@ fn spinning_wheels_and_orbiting_camera_change_the_frame() {
     let Some(mut o) = offscreen() else { return };
     let cam = OrbitCamera::default();
     let a = o.render(&level(), &cam, W, H).expect("frame");
-    let spun = Scene { wheel_angle_rad: [1.2; 4], ..level() };
-    let s = o.render(&spun, &cam, W, H).expect("frame");
+    // Gimbals at 0, ±45, 90°: with the gimbal axes in the platform's plane (Table 2 geometry) the
+    // wheels at the RW lock face the camera edge-on under the upper plate, so the spin is
+    // checked where some wheel shows its face, from closer.
+    let mut near = cam;
+    near.zoom(0.5);
+    let b = o.render(&rolled(), &near, W, H).expect("frame");
+    let spun = Scene { wheel_angle_rad: [1.2; 4], ..rolled() };
+    let s = o.render(&spun, &near, W, H).expect("frame");
     let n = (W * H) as f64;
-    let by_spin = differing(&a, &s, PIXEL_THRESHOLD);
+    let by_spin = differing(&b, &s, PIXEL_THRESHOLD);
     println!("turning the wheels by 1.2 rad moves {by_spin} pixels ({:.3} %)", 100.0 * by_spin as f64 / n);
     assert!(by_spin > 100, "the wheel markers show the spin");
     let mut turned = cam;
