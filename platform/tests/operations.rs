@@ -181,3 +181,34 @@ fn idle_from_cmg_spins_the_wheels_down_first() {
     assert!(speed_at_idle < 1000.0, "wheels still at {speed_at_idle} rpm in idle");
     assert!(s.events.iter().all(|e| e.kind != EventKind::InterlockTrip));
 }
+
+/// RW out of CMG: the gimbals slew back to the lock, then the wheels come down from the CMG speed
+/// to RW's 1500 rpm pattern (Table 2's RW rows), far from the overspeed trip.
+#[test]
+fn rw_from_cmg_slews_to_the_lock_and_brings_the_wheels_to_rw_speed() {
+    let text = "name = \"cmg-to-rw\"\nduration_s = 130.0\n[initial]\n\n\
+        [[at]]\nt_s = 1.0\ndo = { command = \"set_mode\", mode = \"cmg\" }\n\
+        [[at]]\nt_s = 70.0\ndo = { command = \"set_mode\", mode = \"rw\" }\n";
+    let exp = Experiment::parse(text, Path::new(".")).expect("experiment");
+    let flight = FlightConfig::default_flight();
+    let (mut rw_at, mut settled_at) = (None, None);
+    let mut last = None;
+    let mut obs = |t: &Telemetry| {
+        if t.t_s > 70.0 && t.mode == Mode::Rw {
+            rw_at.get_or_insert(t.t_s);
+            if t.sequence.phase == SequencePhase::None {
+                settled_at.get_or_insert(t.t_s);
+            }
+        }
+        last = Some(*t);
+    };
+    let s = run(&exp, &flight, BatchOptions { out_dir: None, progress: false, observer: Some(&mut obs) }).expect("run");
+    for e in s.events.iter().filter(|e| e.kind != EventKind::CommandAccepted) {
+        println!("  {:8.3} s {:?}: {}", e.t_s, e.kind, e.message);
+    }
+    let w = last.expect("frames").wheel_speed_rad_s.map(|v| v * 30.0 / std::f64::consts::PI);
+    println!("RW at {rw_at:?} s, wheels at RW speed at {settled_at:?} s, final wheels {w:?} rpm");
+    assert!(s.events.iter().all(|e| e.kind != EventKind::InterlockTrip));
+    assert!(settled_at.is_some(), "the wheels never came down to RW speed");
+    assert!(w.iter().all(|v| v.abs() < 2500.0), "wheels still near the CMG speed: {w:?}");
+}

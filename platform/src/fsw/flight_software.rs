@@ -895,14 +895,19 @@ impl FlightSoftware {
             },
             timing,
             truth: None,
-            sequence: if self.momentum.is_dumping() {
-                shared::telemetry::Sequence {
+            sequence: match (self.sequencer.is_running(), self.momentum.is_dumping()) {
+                // A dump inside a sequence (the trim, before a slew) keeps the sequence's target.
+                (true, true) => shared::telemetry::Sequence {
+                    phase: shared::telemetry::SequencePhase::MomentumDump,
+                    ..self.sequencer.telemetry()
+                },
+                (true, false) => self.sequencer.telemetry(),
+                (false, true) => shared::telemetry::Sequence {
                     phase: shared::telemetry::SequencePhase::MomentumDump,
                     target: Some(self.modes.mode()),
                     ..Default::default()
-                }
-            } else {
-                self.sequencer.telemetry()
+                },
+                (false, false) => Default::default(),
             },
             momentum: self.momentum_status,
             gains: {

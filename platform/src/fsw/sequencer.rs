@@ -31,6 +31,8 @@ pub struct SequencerConfig {
     pub cmg_wheel_rpm: f64,
     /// Operating wheel speed of VSCMG mode [rpm].
     pub vscmg_wheel_rpm: f64,
+    /// Wheel speed RW mode is brought to after a slew out of CMG / VSCMG [rpm].
+    pub rw_wheel_rpm: f64,
     /// Gimbal angle CMG and VSCMG modes operate about [deg].
     pub operating_gimbal_deg: f64,
     /// Ramp of the wheel-speed target while spinning up or down [rpm/s].
@@ -55,6 +57,7 @@ impl SequencerConfig {
             &[
                 ("cmg_wheel_rpm", self.cmg_wheel_rpm),
                 ("vscmg_wheel_rpm", self.vscmg_wheel_rpm),
+                ("rw_wheel_rpm", self.rw_wheel_rpm),
                 ("spin_rate_rpm_s", self.spin_rate_rpm_s),
                 ("speed_tolerance_rpm", self.speed_tolerance_rpm),
                 ("slew_rate_deg_s", self.slew_rate_deg_s),
@@ -122,8 +125,9 @@ enum Phase {
     /// VSCMG: gimbals to `to` by null motion at the slew rate, once any momentum dump is over;
     /// given up at `t_end_s` (set when the slew starts).
     Slew { to: f64, then: AfterSlew, t_end_s: Option<f64> },
-    /// RW: the null component ramped to zero, then Idle.
-    SpinDown,
+    /// RW: the null component ramped down to the pattern at `rw_wheel_rpm` (after a slew into
+    /// RW) or to zero and then Idle (`to_idle`).
+    SpinDown { to_idle: bool },
 }
 
 /// What the flight software flies this tick for the sequence.
@@ -188,14 +192,15 @@ impl Sequencer {
         match self.phase? {
             Phase::SpinUp { then } | Phase::Trim { then, .. } => Some(then),
             Phase::Slew { then: AfterSlew::Mode(m), .. } => Some(m),
-            Phase::Slew { then: AfterSlew::SpinDown, .. } | Phase::SpinDown => Some(Mode::Idle),
+            Phase::Slew { then: AfterSlew::SpinDown, .. } | Phase::SpinDown { to_idle: true } => Some(Mode::Idle),
+            Phase::SpinDown { to_idle: false } => Some(Mode::Rw),
         }
     }
 
     /// Whether an automatic momentum dump may interrupt the sequence now (the RW ramps wait for
     /// it; the trim is one and the slew must not be disturbed).
     pub fn allows_dumps(&self) -> bool {
-        matches!(self.phase, None | Some(Phase::SpinUp { .. }) | Some(Phase::SpinDown))
+        matches!(self.phase, None | Some(Phase::SpinUp { .. }) | Some(Phase::SpinDown { .. }))
     }
 
     /// The wheel speeds the sequence brings the wheels to (the null pattern) [rad/s].
@@ -251,7 +256,7 @@ impl Sequencer {
 
     /// Starts bringing the null component of the wheel speeds to zero in RW mode, then Idle.
     pub fn start_spin_down(&mut self, n: &Vector4<f64>, wheel_speed: &[f64; N_UNITS], gamma: &[f64; N_UNITS]) -> f64 {
-        self.begin(Phase::SpinDown, [0.0; N_UNITS], n, wheel_speed);
+        self.begin(Phase::SpinDown { to_idle: true }, [0.0; N_UNITS], n, wheel_speed);
         self.time_left_s = self.ramp_time_s(n) + max_distance(gamma, self.lock_rad) / self.slew_rate();
         self.time_left_s
     }
@@ -307,7 +312,7 @@ impl Sequencer {
         }
         let slew = self.slew_rate();
         match phase {
-            Phase::SpinUp { .. } | Phase::SpinDown => {
+            Phase::SpinUp { .. } | Phase::SpinDown { .. } => {
                 let rest = if matches!(phase, Phase::SpinUp { .. }) { self.lock_to_home_s() } else { 0.0 };
                 if !gimbals_locked {
                     // The RW law is still slewing the gimbals to the lock: hold the null component.
@@ -336,9 +341,13 @@ impl Sequencer {
                         self.phase = Some(Phase::Trim { then, started: false });
                         guidance
                     }
-                    _ => {
+                    Phase::SpinDown { to_idle: true } => {
                         self.phase = None;
                         Guidance { request: Some(Mode::Idle), ..guidance }
+                    }
+                    _ => {
+                        self.phase = None;
+                        guidance
                     }
                 }
             }
@@ -387,11 +396,17 @@ impl Sequencer {
                 if left < self.cfg.gimbal_tolerance_deg * DEG_TO_RAD || t_s >= t_end_s {
                     self.phase = None;
                     match then {
+                        AfterSlew::Mode(Mode::Rw) => {
+                            // Into RW: the wheels down to RW's speed, far from the trip.
+                            g.request = Some(Mode::Rw);
+                            let rw = null_pattern(n, self.cfg.rw_wheel_rpm * RPM_TO_RAD_S);
+                            self.begin(Phase::SpinDown { to_idle: false }, rw, n, wheel_speed);
+                        }
                         AfterSlew::Mode(m) => g.request = (m != Mode::Vscmg).then_some(m),
                         AfterSlew::SpinDown => {
                             g.request = Some(Mode::Rw);
                             self.bias_now = n.dot(&Vector4::from(*wheel_speed));
-                            self.begin(Phase::SpinDown, [0.0; N_UNITS], n, wheel_speed);
+                            self.begin(Phase::SpinDown { to_idle: true }, [0.0; N_UNITS], n, wheel_speed);
                         }
                     }
                 }
@@ -407,7 +422,7 @@ impl Sequencer {
             Some(Phase::SpinUp { .. }) => (SequencePhase::SpinUp, self.lock_rad),
             Some(Phase::Trim { .. }) => (SequencePhase::MomentumDump, self.lock_rad),
             Some(Phase::Slew { to, .. }) => (SequencePhase::GimbalSlew, to),
-            Some(Phase::SpinDown) => (SequencePhase::SpinDown, self.lock_rad),
+            Some(Phase::SpinDown { .. }) => (SequencePhase::SpinDown, self.lock_rad),
         };
         Sequence {
             phase,
