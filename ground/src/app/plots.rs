@@ -75,6 +75,14 @@ pub fn nice_marks(input: GridInput) -> Vec<GridMark> {
     (first..=last).map(|k| GridMark { value: k as f64 * step, step_size: step }).collect()
 }
 
+/// A y tick's label with as many decimals as its step needs: egui_plot's default rounds the
+/// decimals of a 0.5 step down to none, which labels ±0.5 as "0" and "-0".
+pub fn tick_label(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-mark.step_size.log10()).ceil().max(0.0) as usize;
+    let v = if mark.value.abs() < 0.5 * mark.step_size { 0.0 } else { mark.value };
+    format!("{v:.decimals$}")
+}
+
 /// Splits time-ordered points into runs with no step over `gap_s`.
 pub fn segments(points: &[[f64; 2]], gap_s: f64) -> Vec<Vec<[f64; 2]>> {
     let mut out: Vec<Vec<[f64; 2]>> = Vec::new();
@@ -271,7 +279,11 @@ impl GroundApp {
                     .allow_boxed_zoom(false)
                     .auto_bounds([false, true])
                     .custom_y_axes(vec![
-                        AxisHints::new_y().label(unit_owned).min_thickness(52.0).label_spacing(14.0..=22.0),
+                        AxisHints::new_y()
+                            .label(unit_owned)
+                            .min_thickness(52.0)
+                            .label_spacing(14.0..=22.0)
+                            .formatter(tick_label),
                     ])
                     .y_grid_spacer(nice_marks)
                     .x_axis_label("t [s]")
@@ -312,6 +324,21 @@ mod tests {
         let small = window_points(&s, 89.5, 90.0, 1200);
         assert_eq!(small.len(), 51);
         assert!(window_points(&s, 200.0, 300.0, 1200).is_empty());
+    }
+
+    /// Every mark of a small range gets its own label: ±0.5 deg/s reads "-0.5 0.0 0.5", not "0 0 -0".
+    #[test]
+    fn tick_labels_keep_the_decimals_of_the_step() {
+        let marks = nice_marks(GridInput { bounds: (-0.7, 0.7), base_step_size: 0.01 });
+        let labels: Vec<String> = marks.iter().map(|m| tick_label(*m, &(-0.7..=0.7))).collect();
+        println!("marks over ±0.7: {labels:?}");
+        let unique: std::collections::HashSet<&String> = labels.iter().collect();
+        assert_eq!(unique.len(), labels.len(), "two marks share a label: {labels:?}");
+        assert!(labels.iter().all(|l| l != "-0" && l != "-0.0"));
+        let big = GridMark { value: 1500.0, step_size: 500.0 };
+        assert_eq!(tick_label(big, &(0.0..=2000.0)), "1500");
+        let tiny = GridMark { value: -0.02, step_size: 0.01 };
+        assert_eq!(tick_label(tiny, &(-0.05..=0.05)), "-0.02");
     }
 
     #[test]
