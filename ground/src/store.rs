@@ -294,16 +294,17 @@ impl Store {
     /// `replay_open` was sent: from now on the replay views show the recording or say they
     /// wait for it, never the live frame.
     pub fn begin_open(&mut self) {
-        self.replaying = true;
-        self.replay = None;
-        self.latest_replay = None;
-        self.range_request = None;
-        self.replay_series.clear();
+        self.reset_replay(true);
     }
 
     /// `replay_close` was sent: back to the live views at once (the platform's hello follows).
     pub fn end_replay(&mut self) {
-        self.replaying = false;
+        self.reset_replay(false);
+    }
+
+    /// Forgets the replay's state and data; `replaying` says whether the views now wait for one.
+    fn reset_replay(&mut self, replaying: bool) {
+        self.replaying = replaying;
         self.replay = None;
         self.latest_replay = None;
         self.range_request = None;

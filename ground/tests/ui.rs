@@ -139,6 +139,13 @@ fn snapshot_options() -> SnapshotOptions {
     SnapshotOptions::new().threshold(THRESHOLD).max_failed_pixels(MAX_FAILED_PIXELS)
 }
 
+/// Masks the 3-D view and compares the frame with snapshot `name`, saying what it shows.
+fn snapshot(h: &mut Harness<'static, GroundApp>, name: &str, what: &str) {
+    mask_view3d(h);
+    println!("snapshot {name}: {what}; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
+    h.snapshot_options(name, &snapshot_options());
+}
+
 /// Masks the 3-D view's rectangle (see the module comment), less the confirmation dialog where
 /// one lies over it.
 fn mask_view3d(h: &mut Harness<'static, GroundApp>) {
@@ -352,11 +359,7 @@ fn snapshot_main_screen() {
     let rates = rates.unwrap_or_else(|| panic!("no rates plot"));
     h.hover_at(egui::pos2(rates.left() + 0.6 * rates.width(), rates.center().y));
     h.run();
-    mask_view3d(&mut h);
-    println!(
-        "snapshot ui_main: 400 frames (20 s), 3 events, 1 command completed, cursor on the rates plot; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
-    );
-    h.snapshot_options("ui_main", &snapshot_options());
+    snapshot(&mut h, "ui_main", "400 frames (20 s), 3 events, 1 command completed, cursor on the rates plot");
 }
 
 #[test]
@@ -365,9 +368,7 @@ fn snapshot_confirmation_dialog() {
     h.run();
     h.get_by_label("Thrusters").click();
     h.run();
-    mask_view3d(&mut h);
-    println!("snapshot ui_confirm: the thrusters confirmation; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
-    h.snapshot_options("ui_confirm", &snapshot_options());
+    snapshot(&mut h, "ui_confirm", "the thrusters confirmation");
 }
 
 #[test]
@@ -413,11 +414,7 @@ fn replay_panel_lists_opens_plays_and_goes_back_to_live() {
     assert!(h.query_all_by_label_contains("REPLAY").count() >= 2, "the badge and the replay header");
     click_in_view(&mut h, "Play replay");
     assert_eq!(last_sent(h.state()), Some(&ClientMessage::ReplayControl { control: ReplayAction::Play }));
-    mask_view3d(&mut h);
-    println!(
-        "snapshot ui_replay: a replay opened, 60 replayed frames; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
-    );
-    h.snapshot_options("ui_replay", &snapshot_options());
+    snapshot(&mut h, "ui_replay", "a replay opened, 60 replayed frames");
     h.get_by_label("Back to live").click();
     h.run();
     println!("after Back to live: last sent {:?}", last_sent(h.state()));
@@ -704,11 +701,7 @@ fn plots_after_a_seek_show_recorded_data_not_a_bridge() {
         assert!(p.t_min.is_some_and(|t| t < 1.0) && p.t_max.is_some_and(|t| t >= 14.9), "{} shows 0..15 s", p.slug);
         assert!(p.max_step_s < 1.0, "{}: a line across a gap", p.slug);
     }
-    mask_view3d(&mut h);
-    println!(
-        "snapshot ui_replay_seek: paused at 15 s after a +10 s seek, plots refilled; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
-    );
-    h.snapshot_options("ui_replay_seek", &snapshot_options());
+    snapshot(&mut h, "ui_replay_seek", "paused at 15 s after a +10 s seek, plots refilled");
 }
 
 /// A live mode change and a live interlock trip while replaying raise the red banner over
@@ -733,11 +726,7 @@ fn a_live_trip_during_replay_is_an_alert_and_safe_now_still_acts() {
     assert!(banner.contains("live interlock trip: tilt 25.3°"));
     assert!(h.query_by_label_contains("(+1 more)").is_some(), "the mode change too");
     h.get_by_label("mode SAFE");
-    mask_view3d(&mut h);
-    println!(
-        "snapshot ui_replay_alert: a live trip during a replay; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels"
-    );
-    h.snapshot_options("ui_replay_alert", &snapshot_options());
+    snapshot(&mut h, "ui_replay_alert", "a live trip during a replay");
     h.get_by_label("SAFE NOW").click();
     h.run();
     println!("SAFE NOW while replaying: {:?}", commands(h.state()));
@@ -792,9 +781,7 @@ fn live_readouts_sequence_momentum_and_gains_in_force() {
     h.get_by_label("trip in 412 s");
     h.get_by_label("2 dumps");
     h.get_by_label_contains("in force: Gp [6.3, 6.3, 7.2]");
-    mask_view3d(&mut h);
-    println!("snapshot ui_sequence: spin-up to CMG at 48 %; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
-    h.snapshot_options("ui_sequence", &snapshot_options());
+    snapshot(&mut h, "ui_sequence", "spin-up to CMG at 48 %");
     h.get_by_label("Cancel sequence").click();
     h.run();
     h.get_by_label("Auto dump: on").click();
@@ -846,9 +833,7 @@ fn fewer_larger_plots() {
     assert!(before.iter().all(|(_, h)| *h >= 90.0), "every plot area tall enough for five y ticks");
     assert_eq!(after.len(), 4);
     assert!(after.iter().all(|(_, h)| *h >= 190.0));
-    mask_view3d(&mut h);
-    println!("snapshot ui_large_plots; threshold {THRESHOLD}, ≤ {MAX_FAILED_PIXELS} pixels");
-    h.snapshot_options("ui_large_plots", &snapshot_options());
+    snapshot(&mut h, "ui_large_plots", "fewer, larger plots");
 }
 
 /// The platform history is asked for again after acks and every few seconds, without a click.

@@ -124,23 +124,24 @@ fn assert_session(mode: Mode, f: &Figures) {
     assert_eq!(f.summary.last.map(|t| t.mode), Some(mode), "{} left its mode", mode.name());
 }
 
-/// CMG from a fresh start (gimbals at 0°, wheels at rest): one click, ≤ 60 s, then ten minutes.
+/// `mode` from a fresh start (gimbals at 0°, wheels at rest): one click, reached within 60 s with
+/// the attitude held, then ten minutes of set-point steps with no trip.
+fn reached_from_a_fresh_start(mode: Mode) {
+    let f = fly(mode, 601.0);
+    print(mode, &f);
+    assert!(f.reached_s.is_some_and(|t| t <= 60.0), "{} reached after {:?} s", mode.name(), f.reached_s);
+    assert!(f.max_sequence_error_deg < 2.0, "attitude not held while sequencing");
+    assert_session(mode, &f);
+}
+
 #[test]
 fn cmg_is_reached_from_a_fresh_start_and_a_ten_minute_session_trips_nothing() {
-    let f = fly(Mode::Cmg, 601.0);
-    print(Mode::Cmg, &f);
-    assert!(f.reached_s.is_some_and(|t| t <= 60.0), "CMG reached after {:?} s", f.reached_s);
-    assert!(f.max_sequence_error_deg < 2.0, "attitude not held while sequencing");
-    assert_session(Mode::Cmg, &f);
+    reached_from_a_fresh_start(Mode::Cmg);
 }
 
 #[test]
 fn vscmg_is_reached_from_a_fresh_start_and_a_ten_minute_session_trips_nothing() {
-    let f = fly(Mode::Vscmg, 601.0);
-    print(Mode::Vscmg, &f);
-    assert!(f.reached_s.is_some_and(|t| t <= 60.0), "VSCMG reached after {:?} s", f.reached_s);
-    assert!(f.max_sequence_error_deg < 2.0, "attitude not held while sequencing");
-    assert_session(Mode::Vscmg, &f);
+    reached_from_a_fresh_start(Mode::Vscmg);
 }
 
 #[test]

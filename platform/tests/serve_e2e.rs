@@ -95,28 +95,16 @@ impl Client {
     }
 
     /// Next message for which `f` holds, within `secs`.
-    fn until(&mut self, secs: f64, what: &str, mut f: impl FnMut(&Value) -> bool) -> Value {
-        let end = Instant::now() + Duration::from_secs_f64(secs);
-        while Instant::now() < end {
-            match self.ws.read() {
-                Ok(Message::Text(t)) => {
-                    let v: Value = serde_json::from_str(&t).expect("server sends JSON");
-                    if f(&v) {
-                        return v;
-                    }
-                }
-                Ok(Message::Close(c)) => panic!("closed while waiting for {what}: {c:?}"),
-                Ok(_) => {}
-                Err(tungstenite::Error::Io(e))
-                    if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
-                Err(e) => panic!("socket error while waiting for {what}: {e}"),
-            }
-        }
-        panic!("no {what} within {secs} s");
+    fn until(&mut self, secs: f64, what: &str, f: impl FnMut(&Value) -> bool) -> Value {
+        self.try_until_named(secs, what, f).unwrap_or_else(|| panic!("no {what} within {secs} s"))
     }
 
     /// Like `until`, but `None` on time-out.
-    fn try_until(&mut self, secs: f64, mut f: impl FnMut(&Value) -> bool) -> Option<Value> {
+    fn try_until(&mut self, secs: f64, f: impl FnMut(&Value) -> bool) -> Option<Value> {
+        self.try_until_named(secs, "a message", f)
+    }
+
+    fn try_until_named(&mut self, secs: f64, what: &str, mut f: impl FnMut(&Value) -> bool) -> Option<Value> {
         let end = Instant::now() + Duration::from_secs_f64(secs);
         while Instant::now() < end {
             match self.ws.read() {
@@ -126,11 +114,11 @@ impl Client {
                         return Some(v);
                     }
                 }
-                Ok(Message::Close(c)) => panic!("closed: {c:?}"),
+                Ok(Message::Close(c)) => panic!("closed while waiting for {what}: {c:?}"),
                 Ok(_) => {}
                 Err(tungstenite::Error::Io(e))
                     if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
-                Err(e) => panic!("socket error: {e}"),
+                Err(e) => panic!("socket error while waiting for {what}: {e}"),
             }
         }
         None

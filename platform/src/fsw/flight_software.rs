@@ -426,7 +426,7 @@ impl FlightSoftware {
                 )
             }
             Plan::Slew(angle, then) => {
-                let secs = self.sequencer.start_slew(angle, then, w, &x.gamma_rad, x.t_s);
+                let secs = self.sequencer.start_slew(angle, then, w, &x.gamma_rad);
                 let more = if then == AfterSlew::SpinDown { ", then spinning the wheels down" } else { "" };
                 // Out of CMG / VSCMG to the lock: dump the momentum the cluster holds first (the
                 // slew would hand it to the wheels); without gas, slew with it.

@@ -179,10 +179,6 @@ impl Sequencer {
         }
     }
 
-    pub fn config(&self) -> &SequencerConfig {
-        &self.cfg
-    }
-
     pub fn is_running(&self) -> bool {
         self.phase.is_some()
     }
@@ -242,12 +238,10 @@ impl Sequencer {
         then: AfterSlew,
         wheel_speed: &[f64; N_UNITS],
         gamma: &[f64; N_UNITS],
-        t_s: f64,
     ) -> f64 {
         self.slew_span = max_distance(gamma, to);
         let secs = self.slew_span / self.slew_rate();
         self.pattern_goal = *wheel_speed;
-        let _ = t_s;
         self.phase = Some(Phase::Slew { to, then, t_end_s: None });
         self.progress = 0.0;
         self.time_left_s = secs;
