@@ -71,6 +71,20 @@ pub struct ConsistencyConfig {
     pub sun_offset_floor_rad: f64,
 }
 
+/// `[sanity]`: the unit checks before fitting (sanity.rs; `validate` is there).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SanityConfig {
+    pub limit_margin: f64,
+    pub unit_error_min_excess: f64,
+    pub unit_factor_tolerance: f64,
+    pub max_body_rate_deg_s: f64,
+    pub derivative_span_s: f64,
+    pub average_half_width_s: f64,
+    pub moving_rate_rad_s: f64,
+    pub min_moving_s: f64,
+}
+
 /// One parameter kind's range, scale and starting value.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -150,6 +164,7 @@ pub struct DiagnosisConfig {
     pub accept: AcceptConfig,
     pub regimes: RegimeConfig,
     pub consistency: ConsistencyConfig,
+    pub sanity: SanityConfig,
     pub library: LibraryConfig,
 }
 
@@ -233,6 +248,7 @@ impl DiagnosisConfig {
         ] {
             pos(k, v)?;
         }
+        self.sanity.validate()?;
         self.library.validate()
     }
 }

@@ -67,6 +67,8 @@ pub const CHANNELS: [ChannelInfo; N_CH] = {
 #[derive(Debug, Clone, Default)]
 pub struct Log {
     pub name: String,
+    /// Where it was read from: the file's full path (the name for a recording made in memory).
+    pub source: String,
     /// Sample period [s] (uniform).
     pub dt_s: f64,
     pub t_s: Vec<f64>,
@@ -110,7 +112,7 @@ impl Log {
 
     /// Builds the log from telemetry frames (one per tick), as recorded or as a run produced them.
     pub fn from_telemetry(name: &str, frames: &[Telemetry]) -> Result<Log> {
-        let mut log = Log { name: name.to_string(), ..Log::default() };
+        let mut log = Log { name: name.to_string(), source: name.to_string(), ..Log::default() };
         let mut est = Vec::with_capacity(frames.len());
         let mut truth = Vec::with_capacity(frames.len());
         for f in frames {
@@ -149,6 +151,7 @@ impl Log {
         }
         let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("session").to_string();
         let mut log = Self::from_telemetry(&name, &frames).with_context(|| path.display().to_string())?;
+        log.source = path.display().to_string();
         if session.channel("/raw/inputs").is_some() {
             let flight = FlightConfig::default_flight();
             let rig = crate::config::RigConfig::default_rig();
@@ -201,7 +204,12 @@ impl Log {
         if let Some((i, c)) =
             self.y.iter().enumerate().find_map(|(i, y)| y.iter().position(|v| !v.is_finite()).map(|c| (i, c)))
         {
-            bail!("{what}: sample {i} (t_s = {}): `{}` is not finite", self.t_s[i], CHANNELS[c].name);
+            bail!(
+                "{what}: at t_s = {} s (sample {}), column `{}` is not finite",
+                self.t_s[i],
+                i + 1,
+                reading_column(c)
+            );
         }
         Ok(())
     }
@@ -239,22 +247,34 @@ impl Log {
         let mag_cols = optional(&["mag_x_t", "mag_y_t", "mag_z_t"])?;
         let sun_cols = optional(&["sun_1_rad", "sun_2_rad"])?;
         let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("log").to_string();
-        let mut log = Log { name, ..Log::default() };
+        let mut log = Log { name, source: path.display().to_string(), ..Log::default() };
         let (mut est, mut mag, mut sun) = (Vec::new(), Vec::new(), Vec::new());
         for (row, rec) in rd.records().enumerate() {
             let line = row + 2;
             let rec = rec.with_context(|| format!("{} line {line}: malformed CSV row", path.display()))?;
             let num = |c: usize| -> Result<f64> {
                 let s = rec.get(c).unwrap_or("");
-                s.parse::<f64>().map_err(|_| {
-                    anyhow!("{} line {line}, column `{}`: `{s}` is not a number", path.display(), header[c])
-                })
+                match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    Ok(_) => bail!(
+                        "{} line {line}, column `{}`: `{s}` is not finite (NaN and inf are not allowed)",
+                        path.display(),
+                        header[c]
+                    ),
+                    Err(_) => bail!("{} line {line}, column `{}`: `{s}` is not a number", path.display(), header[c]),
+                }
             };
+            // 0/1, false/true, or a number equal to 0 or 1 (MATLAB writes `1.0`, `0.0`).
             let flag = |c: usize| -> Result<bool> {
-                match rec.get(c).unwrap_or("") {
+                let s = rec.get(c).unwrap_or("");
+                match s {
                     "0" | "false" => Ok(false),
                     "1" | "true" => Ok(true),
-                    s => bail!("{} line {line}, column `{}`: `{s}` is not 0/1", path.display(), header[c]),
+                    _ => match s.parse::<f64>() {
+                        Ok(0.0) => Ok(false),
+                        Ok(1.0) => Ok(true),
+                        _ => bail!("{} line {line}, column `{}`: `{s}` is not 0/1", path.display(), header[c]),
+                    },
                 }
             };
             let v: Vec<f64> = required[..1 + 2 * N_UNITS].iter().map(|&c| num(c)).collect::<Result<_>>()?;
@@ -281,7 +301,11 @@ impl Log {
                 mag.push([num(cs[0])?, num(cs[1])?, num(cs[2])?]);
             }
             if let Some(cs) = &sun_cols {
-                let empty = cs.iter().all(|&c| rec.get(c).unwrap_or("").is_empty());
+                // Both empty (or both NaN, what MATLAB writes for a missing value): no sun.
+                let empty = cs.iter().all(|&c| {
+                    let s = rec.get(c).unwrap_or("");
+                    s.is_empty() || s.eq_ignore_ascii_case("nan")
+                });
                 sun.push(if empty { None } else { Some([num(cs[0])?, num(cs[1])?]) });
             }
         }
@@ -349,6 +373,11 @@ pub fn csv_required_columns() -> Vec<String> {
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_angle_rad_{k}")));
     c.extend((1..=N_UNITS).map(|k| format!("gimbal_rate_rad_s_{k}")));
     c
+}
+
+/// The CSV column of reading channel `c` (`wheel_speed_rad_s_3` for [`CHANNELS`]' `wheel_speed_3`).
+pub fn reading_column(c: usize) -> String {
+    csv_required_columns().get(1 + 3 * N_UNITS + N_THRUSTERS + c).cloned().unwrap_or_else(|| format!("channel {c}"))
 }
 
 fn commands_of(f: &Telemetry) -> Commands {

@@ -16,6 +16,7 @@ pub mod gap_bench;
 pub mod library;
 pub mod log;
 pub mod report;
+pub mod sanity;
 pub mod search;
 pub mod where_table;
 
@@ -70,6 +71,8 @@ pub struct Diagnosis {
     pub holdout_cost: Vec<f64>,
     pub thresholds: BTreeMap<String, f64>,
     pub run: RunInfo,
+    /// Warnings about the recordings (sanity checks before fitting, and others).
+    pub warnings: Vec<String>,
 }
 
 /// What the report's plots need beyond the JSON.
@@ -101,11 +104,14 @@ pub fn diagnose(
         if (l.dt_s - period).abs() > 1e-3 * period {
             bail!(
                 "{}: sampled every {} s but the model's control period is {period} s (integrator.control_period_s)",
-                l.name,
+                l.source,
                 l.dt_s
             );
         }
     }
+    // Unit errors refuse the recordings here, before any fit (sanity.rs); the rest are warnings.
+    let mut warnings = sanity::check(train, &reference.rig, &cfg.sanity)?;
+    warnings.extend(sanity::check(holdout, &reference.rig, &cfg.sanity)?);
     let sigma = noise_sigma(train, &cfg.noise_floor);
     let train_ds = Dataset::new(train, &cfg.windows, sigma, cfg.windows.fit_max_windows);
     let hold_ds = Dataset::new(holdout, &cfg.windows, sigma, cfg.windows.holdout_max_windows * holdout.len());
@@ -174,6 +180,7 @@ pub fn diagnose(
             holdout_windows: hold_ds.windows.len(),
             threads: rayon::current_num_threads(),
         },
+        warnings,
     };
     Ok(Outcome { diagnosis, reference: reference.clone(), augmented, sigma })
 }
