@@ -1,8 +1,8 @@
 //! The `platform diagnose` and `platform gap-bench` commands.
 
 use super::config::DiagnosisConfig;
-use super::gap_bench::{self, GapBenchConfig, RunResult, Withheld};
-use super::library::{Effect, GyroErrors, ModelSpec};
+use super::gap_bench::{self, GapBenchConfig, RunResult, Scenario, Withheld};
+use super::library::{Effect, ModelSpec};
 use super::log::Log;
 use super::report;
 use crate::config::RigConfig;
@@ -44,6 +44,10 @@ pub struct DiagnoseArgs {
     /// Write the machine-readable result here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Write the corrected rig configuration here: the reference's TOML with every accepted change
+    /// written in, each commented with what was found.
+    #[arg(long)]
+    pub write_model: Option<PathBuf>,
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
@@ -58,9 +62,15 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         Some(p) => DiagnosisConfig::load(p)?,
         None => DiagnosisConfig::default_config(),
     };
-    let (rig, name) = match &a.model {
-        Some(p) => (RigConfig::load(p)?, p.display().to_string()),
-        None => (RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string()),
+    let (rig, name, text) = match &a.model {
+        Some(p) => (
+            RigConfig::load(p)?,
+            p.display().to_string(),
+            std::fs::read_to_string(p).map_err(|e| anyhow!("{}: cannot read: {e}", p.display()))?,
+        ),
+        None => {
+            (RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string(), RigConfig::DEFAULT_TOML.to_string())
+        }
     };
     if a.holdout.is_empty() {
         bail!(
@@ -69,7 +79,7 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
     }
     let train = load_all(&a.recordings)?;
     let holdout = load_all(&a.holdout)?;
-    let reference = ModelSpec { rig, gyro: GyroErrors::default() };
+    let reference = ModelSpec::from_rig(rig);
     let bar = spinner(a.quiet);
     let progress = |m: &str| {
         if let Some(b) = &bar {
@@ -90,22 +100,31 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         d.run.simulations,
         d.run.wall_s
     );
+    for w in &d.warnings {
+        println!("warning: {w}");
+    }
     if d.accepted.is_empty() {
-        println!("no effect accepted: nothing beats the null-run threshold on every held-out recording");
+        println!("no change accepted: nothing beats the null-run threshold on every held-out recording");
     }
     for acc in &d.accepted {
+        let closed = acc.holdout_gap_closed.map(|g| format!("{:.1} % of the gap closed", 100.0 * g));
         println!(
-            "accepted {} (round {}): held-out improvement {:.2} %, gap closed {:.1} %",
-            acc.effect,
+            "accepted {} (round {}): held-out improvement {:.2} %{}",
+            acc.label,
             acc.round,
             100.0 * acc.holdout_improvement,
-            100.0 * acc.holdout_gap_closed
+            closed.map(|c| format!(", {c}")).unwrap_or_default()
         );
-        for (k, v) in &acc.parameters {
-            let i = acc.interval.get(k).copied().unwrap_or([f64::NAN; 2]);
-            println!("    {k} = {v:.5e}  (95 %: {:.4e} .. {:.4e})", i[0], i[1]);
+        println!("    {}", acc.advice);
+        for alt in &acc.alternatives {
+            println!(
+                "    nearly as good: {} (held-out improvement {:.2} %)",
+                alt.change,
+                100.0 * alt.holdout_improvement
+            );
         }
     }
+    println!("how far: {}", d.how_far.note);
     if let Some(w) = d.where_.first() {
         println!("where (reference model), largest shares of the unexplained error:");
         for r in w.by_regime.iter().take(5) {
@@ -119,6 +138,14 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         report::write_json(&out, p)?;
         println!("{}", p.display());
     }
+    if let Some(p) = &a.write_model {
+        let names: Vec<String> = a.recordings.iter().chain(&a.holdout).map(|p| p.display().to_string()).collect();
+        let text = super::write_model::corrected_toml(&text, &out.reference, &out.applied, &d.accepted, &names)?;
+        // What is written must load as a rig configuration: check before saying it is there.
+        RigConfig::parse(&text).map_err(|e| anyhow!("the corrected model does not validate: {e}"))?;
+        super::write_model::write(p, &text)?;
+        println!("corrected model: {}", p.display());
+    }
     if let Some(dir) = &a.report {
         report::write_html(&out, &holdout, &cfg, dir)?;
         println!("{}", dir.join("index.html").display());
@@ -129,6 +156,19 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
 /// Arguments of `platform gap-bench`.
 #[derive(Debug, clap::Args)]
 pub struct GapBenchArgs {
+    /// Which tier: `withheld` (the reference is the nominal model minus the withheld effects),
+    /// `nominal` (the reference is the full nominal model; the rig differs by a mis-set parameter,
+    /// an effect it lacks or one too many) or `independent` (recordings from Basilisk, physics that
+    /// is not ours; docs/independent-physics.md).
+    #[arg(long, default_value = "withheld")]
+    pub tier: String,
+    /// Independent tier: the folder of recordings (made by scripts/independent-recordings.sh,
+    /// which is run into it first when it holds no cases.json).
+    #[arg(long)]
+    pub recordings: Option<PathBuf>,
+    /// Independent tier: the reduced set (`--quick` of the script).
+    #[arg(long)]
+    pub quick: bool,
     /// Seeds per withheld effect or set (default: assets/gap_bench.toml).
     #[arg(long)]
     pub seeds: Option<u64>,
@@ -177,6 +217,25 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
     let nulls = a.nulls.unwrap_or(bench.null_runs);
     let train_s = a.train_s.unwrap_or(bench.train_duration_s);
     let holdout_s = a.holdout_s.unwrap_or(bench.holdout_duration_s);
+    let mut cases: Vec<(Scenario, u64)> = Vec::new();
+    match a.tier.as_str() {
+        "withheld" => {}
+        "nominal" => {
+            for c in &bench.nominal {
+                if a.effects.as_ref().is_some_and(|l| !l.split(',').any(|n| c.change.starts_with(n.trim()))) {
+                    continue;
+                }
+                let sc = Scenario::nominal(Some(c))?;
+                cases.extend((a.first_seed..a.first_seed + seeds).map(|s| (sc.clone(), 300_000 + s)));
+            }
+            let n = a.nulls.unwrap_or(bench.nominal_null_runs);
+            let null = Scenario::nominal(None)?;
+            cases.extend((a.first_seed..a.first_seed + n).map(|s| (null.clone(), 400_000 + s)));
+            return run_cases(&cases, &bench, &cfg, train_s, holdout_s, &a, "nominal reference");
+        }
+        "independent" => return super::independent::bench(&a, &cfg),
+        t => bail!("--tier: `{t}` is not a tier (withheld, nominal, independent)"),
+    }
     let effects: Vec<Effect> = match &a.effects {
         // `--effects ""`: no single effects (only null runs, pairs and triples).
         Some(list) if list.trim().is_empty() => Vec::new(),
@@ -186,30 +245,43 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
             .collect::<Result<_>>()?,
         None => Effect::ALL.to_vec(),
     };
-    let mut cases: Vec<(Withheld, u64)> = Vec::new();
     for e in &effects {
-        cases.extend((a.first_seed..a.first_seed + seeds).map(|s| (Withheld::One(*e), s)));
+        let sc = Scenario::withheld(&Withheld::One(*e), &bench);
+        cases.extend((a.first_seed..a.first_seed + seeds).map(|s| (sc.clone(), s)));
     }
-    cases.extend((a.first_seed..a.first_seed + nulls).map(|s| (Withheld::Null, 100_000 + s)));
+    let null = Scenario::withheld(&Withheld::Null, &bench);
+    cases.extend((a.first_seed..a.first_seed + nulls).map(|s| (null.clone(), 100_000 + s)));
     if !a.no_pairs {
         let sets = bench.pairs.iter().map(|p| p.to_vec()).chain(bench.triples.iter().map(|t| t.to_vec()));
         for (i, set) in sets.enumerate() {
             let effects: Vec<Effect> = set.iter().filter_map(|n| Effect::from_name(n)).collect();
-            cases.extend(
-                (a.first_seed..a.first_seed + seeds)
-                    .map(|s| (Withheld::Many(effects.clone()), 200_000 * (i as u64 + 1) + s)),
-            );
+            let sc = Scenario::withheld(&Withheld::Many(effects), &bench);
+            cases.extend((a.first_seed..a.first_seed + seeds).map(|s| (sc.clone(), 200_000 * (i as u64 + 1) + s)));
         }
     }
+    run_cases(&cases, &bench, &cfg, train_s, holdout_s, &a, "withheld effects")
+}
+
+/// Runs the simulated tiers' cases and prints the table.
+fn run_cases(
+    cases: &[(Scenario, u64)],
+    bench: &GapBenchConfig,
+    cfg: &DiagnosisConfig,
+    train_s: f64,
+    holdout_s: f64,
+    a: &GapBenchArgs,
+    tier: &str,
+) -> Result<()> {
+    let seeds = a.seeds.unwrap_or(bench.seeds);
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} runs, {elapsed}, eta {eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut runs: Vec<RunResult> = Vec::new();
-    for (w, s) in &cases {
-        bar.set_message(format!("{} seed {s}", w.label()));
-        let r = gap_bench::run_case(w, *s, &bench, &cfg, train_s, holdout_s, a.dump.as_deref())?;
+    for (sc, s) in cases {
+        bar.set_message(format!("{} seed {s}", sc.label));
+        let r = gap_bench::run_scenario(sc, *s, bench, cfg, train_s, holdout_s, a.dump.as_deref())?;
         let line = format!(
             "{:<40} seed {:>3}: found [{}] param err {:?} gap closed {:.2} ({:.1} s)",
             r.withheld,
@@ -229,23 +301,43 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut labels: Vec<String> = Vec::new();
-    for (w, _) in &cases {
-        if *w != Withheld::Null && !labels.contains(&w.label()) {
-            labels.push(w.label());
+    print_table(
+        cases.iter().map(|(sc, _)| (sc.label.clone(), sc.expected.is_empty())),
+        &runs,
+        a.json.as_deref(),
+        &format!(
+            "gap-bench, {tier} tier: {train_s} s training, {} x {holdout_s} s held out, {seeds} seeds, Table 1 sensor noise",
+            bench.holdout_recordings
+        ),
+    )
+}
+
+/// Prints a tier's table: one row per label (in order), null runs (no expected change) below.
+pub fn print_table(
+    labels: impl Iterator<Item = (String, bool)>,
+    runs: &[RunResult],
+    json: Option<&Path>,
+    head: &str,
+) -> Result<()> {
+    let mut rows_of: Vec<String> = Vec::new();
+    let mut null_labels: Vec<String> = Vec::new();
+    for (l, null) in labels {
+        let v = if null { &mut null_labels } else { &mut rows_of };
+        if !v.contains(&l) {
+            v.push(l);
         }
     }
-    let rows: Vec<_> = labels.iter().map(|l| gap_bench::summarise(l, &runs)).collect();
-    let nulls: Vec<RunResult> = runs.iter().filter(|r| r.withheld == "null").cloned().collect();
+    let rows: Vec<_> = rows_of.iter().map(|l| gap_bench::summarise(l, runs)).collect();
+    let nulls: Vec<RunResult> = runs.iter().filter(|r| null_labels.contains(&r.withheld)).cloned().collect();
     println!(
-        "gap-bench: {train_s} s training, {} x {holdout_s} s held out, {} seeds, Table 1 sensor noise \
-         (top-1/all: first accepted = withheld, or all of a set found; param err: median ||est - true|| / ||true||; \
-         <=10 %: runs within 10 %; gap closed: median held-out (C_ref - C_aug) / (C_ref - C_true))",
-        bench.holdout_recordings, seeds
+        "{head} (top-1/all: first accepted = expected, or all of a set found; param err: median of the largest \
+         per-parameter |est - true| / |true|; <=10 %: found changes with every parameter within 10 %; closed/C*: median \
+         held-out (C_ref - C_aug) / (C_ref - C_true); closed/fl: the tool's own share against its achievable floor; \
+         insig: runs that accepted a parameter whose interval holds its null value)"
     );
     print!("{}", gap_bench::table(&rows, &nulls));
-    if let Some(p) = &a.json {
-        gap_bench::write_json(p, &rows, &runs)?;
+    if let Some(p) = json {
+        gap_bench::write_json(p, &rows, runs)?;
         println!("{}", p.display());
     }
     Ok(())

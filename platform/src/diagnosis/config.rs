@@ -46,6 +46,7 @@ pub struct AcceptConfig {
     pub min_each_holdout_improvement: f64,
     pub bound_margin: f64,
     pub max_effects: usize,
+    pub near_tie_fraction: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,6 +84,31 @@ pub struct SanityConfig {
     pub average_half_width_s: f64,
     pub moving_rate_rad_s: f64,
     pub min_moving_s: f64,
+}
+
+/// `[floor]`: the achievable floor's parametric bootstrap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloorConfig {
+    pub draws: usize,
+    pub min_gap_above_floor: f64,
+}
+
+/// `[friction_curve]`: the residual-torque curves per wheel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionCurveConfig {
+    pub bin_edges_rpm: Vec<f64>,
+    pub segment_s: f64,
+}
+
+/// `[evidence]`: when the recordings are too short or do not excite an effect.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvidenceConfig {
+    pub min_training_windows: usize,
+    pub min_holdout_windows: usize,
+    pub min_regime_fraction: f64,
 }
 
 /// One parameter kind's range, scale and starting value.
@@ -165,6 +191,9 @@ pub struct DiagnosisConfig {
     pub regimes: RegimeConfig,
     pub consistency: ConsistencyConfig,
     pub sanity: SanityConfig,
+    pub floor: FloorConfig,
+    pub friction_curve: FrictionCurveConfig,
+    pub evidence: EvidenceConfig,
     pub library: LibraryConfig,
 }
 
@@ -225,6 +254,7 @@ impl DiagnosisConfig {
             ("accept.min_holdout_improvement", a.min_holdout_improvement),
             ("accept.min_each_holdout_improvement", a.min_each_holdout_improvement),
             ("accept.bound_margin", a.bound_margin),
+            ("accept.near_tie_fraction", a.near_tie_fraction),
         ] {
             if !(v.is_finite() && (0.0..1.0).contains(&v)) {
                 bail!("{k} must be in [0, 1), got {v}");
@@ -249,6 +279,20 @@ impl DiagnosisConfig {
             pos(k, v)?;
         }
         self.sanity.validate()?;
+        let fc = &self.friction_curve;
+        if fc.bin_edges_rpm.len() < 2
+            || fc.bin_edges_rpm.windows(2).any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
+        {
+            bail!("friction_curve.bin_edges_rpm: needs at least two increasing edges, got {:?}", fc.bin_edges_rpm);
+        }
+        pos("friction_curve.segment_s", fc.segment_s)?;
+        if self.floor.draws == 0 {
+            bail!("floor.draws must be at least 1");
+        }
+        pos("floor.min_gap_above_floor", self.floor.min_gap_above_floor)?;
+        if !(0.0..1.0).contains(&self.evidence.min_regime_fraction) {
+            bail!("evidence.min_regime_fraction must be in [0, 1), got {}", self.evidence.min_regime_fraction);
+        }
         self.library.validate()
     }
 }

@@ -104,7 +104,11 @@ impl Problem<'_> {
                 break;
             }
         }
-        let interval = intervals(&lin, &theta, &self.scale, cfg.interval_inflation);
+        let mut interval = intervals(&lin, &theta, &self.scale, cfg.interval_inflation);
+        // An interval never reaches beyond the plausible range the fit was bounded to.
+        for (i, iv) in interval.iter_mut().enumerate() {
+            *iv = [iv[0].max(self.lower[i]), iv[1].min(self.upper[i])];
+        }
         Ok(FitResult { params: theta, interval, stats: lin.stats, iterations, simulations: sims })
     }
 }

@@ -9,9 +9,10 @@
 //! taken from its observer instead of through a file, so a bench of a hundred runs does not write
 //! gigabytes.
 
+use super::change::{Change, Kind};
 use super::config::DiagnosisConfig;
 use super::evaluate::{Dataset, Prepared, noise_sigma};
-use super::library::{Effect, GyroErrors, ModelSpec};
+use super::library::{Effect, ModelSpec};
 use super::log::Log;
 use crate::batch::{BatchOptions, run};
 use crate::config::RigConfig;
@@ -39,6 +40,38 @@ pub struct GapBenchConfig {
     pub pairs: Vec<[String; 2]>,
     pub triples: Vec<[String; 3]>,
     pub truth: BTreeMap<String, Vec<f64>>,
+    /// The nominal-reference tier's cases.
+    pub nominal: Vec<NominalCase>,
+    /// Its null runs.
+    pub nominal_null_runs: u64,
+}
+
+/// A case of the nominal-reference tier: the rig is the nominal model with `change` made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NominalCase {
+    /// A change label: `effect` (added), `effect:mis_set`, `effect:over_modelled`.
+    pub change: String,
+    /// Its parameters (the library's order, SI; none for over_modelled).
+    pub values: Vec<f64>,
+}
+
+impl NominalCase {
+    pub fn parse(&self) -> Result<Change> {
+        let c = Change::from_label(&self.change).ok_or_else(|| {
+            anyhow!("nominal: `{}` is not a change (effect, effect:mis_set, effect:over_modelled)", self.change)
+        })?;
+        if c.n_params() != self.values.len() {
+            bail!(
+                "nominal `{}`: {} values, it has {} ({:?})",
+                self.change,
+                self.values.len(),
+                c.n_params(),
+                c.param_names()
+            );
+        }
+        Ok(c)
+    }
 }
 
 impl GapBenchConfig {
@@ -69,6 +102,9 @@ impl GapBenchConfig {
             for n in p {
                 Effect::from_name(n).ok_or_else(|| anyhow!("pairs: no such effect `{n}`"))?;
             }
+        }
+        for n in &c.nominal {
+            n.parse()?;
         }
         if !(c.train_duration_s > 0.0 && c.holdout_duration_s > 0.0 && c.holdout_recordings > 0) {
             bail!("train_duration_s, holdout_duration_s and holdout_recordings must be positive");
@@ -204,28 +240,94 @@ impl Withheld {
     }
 }
 
+/// One case of a tier: the simulated rig's true configuration, the reference model the diagnosis
+/// is given, the true model (the reference corrected exactly) and the changes it should find.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub label: String,
+    pub rig: RigConfig,
+    pub reference: ModelSpec,
+    pub truth: ModelSpec,
+    pub expected: Vec<(Change, Vec<f64>)>,
+}
+
+impl Scenario {
+    /// The withheld tier: the reference is the nominal rig minus the withheld effects; the rig has
+    /// them at the bench's true values.
+    pub fn withheld(w: &Withheld, bench: &GapBenchConfig) -> Scenario {
+        let nominal = RigConfig::default_rig();
+        let mut rig = nominal.clone();
+        let mut reference = ModelSpec::from_rig(nominal);
+        let mut truth = reference.clone();
+        let mut expected = Vec::new();
+        for e in w.effects() {
+            let theta = bench.truth_of(e);
+            e.inject(&theta, &mut rig);
+            e.apply(&theta, &mut truth);
+            e.remove(&mut reference);
+            expected.push((Change::new(e, Kind::Missing), theta));
+        }
+        Scenario { label: w.label(), rig, reference, truth, expected }
+    }
+
+    /// The nominal-reference tier: the reference is the full nominal model; the rig is the nominal
+    /// with `change` made (a parameter mis-set, an effect it lacks, or one it has that the model
+    /// lacks). `None`: a null run, the rig is the nominal.
+    pub fn nominal(case: Option<&NominalCase>) -> Result<Scenario> {
+        let reference = ModelSpec::from_rig(RigConfig::default_rig());
+        let Some(case) = case else {
+            return Ok(Scenario {
+                label: "nominal:null".into(),
+                rig: reference.rig.clone(),
+                reference: reference.clone(),
+                truth: reference,
+                expected: vec![],
+            });
+        };
+        let change = case.parse()?;
+        let mut truth = reference.clone();
+        change.apply(&case.values, &mut truth);
+        Ok(Scenario {
+            label: format!("nominal:{}", change.label()),
+            rig: truth.to_rig(),
+            reference,
+            truth,
+            expected: vec![(change, case.values.clone())],
+        })
+    }
+}
+
 /// One run's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunResult {
     pub withheld: String,
     pub seed: u64,
-    /// Accepted effects, in order.
+    /// Accepted changes (labels), in order.
     pub found: Vec<String>,
-    /// The first accepted effect is the withheld one (single effects).
+    /// The first accepted change is the expected one (single changes).
     pub top1_hit: bool,
-    /// Every withheld effect was accepted (pairs, triples).
+    /// Every expected change was accepted (pairs, triples).
     pub all_found: bool,
-    /// Per withheld effect found: ‖θ̂ − θ‖ / ‖θ‖.
+    /// Per expected change found: the largest per-parameter relative error |θ̂ − θ| / |θ| over its
+    /// parameters with a nonzero truth.
     pub parameter_error: BTreeMap<String, f64>,
+    /// ... and each parameter's.
+    pub parameter_errors: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Accepted changes with a free parameter whose interval holds its null value (should be none).
+    pub insignificant: Vec<String>,
     /// Held-out gap closed relative to the true model: (C_ref − C_aug) / (C_ref − C_true).
     pub holdout_gap_closed: f64,
+    /// The tool's own figure: (C_ref − C_aug) / (C_ref − achievable floor); NaN when it gives none.
+    pub holdout_gap_closed_vs_floor: f64,
     pub reference_cost: f64,
     pub augmented_cost: f64,
     pub true_cost: f64,
+    pub achievable_floor: f64,
+    pub warnings: Vec<String>,
     pub diagnose_s: f64,
 }
 
-/// Runs one case: records, diagnoses, scores against the truth.
+/// Runs one case of the withheld tier: records, diagnoses, scores against the truth.
 pub fn run_case(
     withheld: &Withheld,
     seed: u64,
@@ -235,69 +337,104 @@ pub fn run_case(
     holdout_s: f64,
     dump: Option<&Path>,
 ) -> Result<RunResult> {
-    let nominal = RigConfig::default_rig();
+    run_scenario(&Scenario::withheld(withheld, bench), seed, bench, cfg, train_s, holdout_s, dump)
+}
+
+/// Records the scenario's rig (training and held-out series of `seed`) and diagnoses it.
+pub fn run_scenario(
+    sc: &Scenario,
+    seed: u64,
+    bench: &GapBenchConfig,
+    cfg: &DiagnosisConfig,
+    train_s: f64,
+    holdout_s: f64,
+    dump: Option<&Path>,
+) -> Result<RunResult> {
     let flight = FlightConfig::default_flight();
-    let mut rig = nominal.clone();
-    let mut reference = ModelSpec { rig: nominal.clone(), gyro: GyroErrors::default() };
-    let mut truth_model = reference.clone();
-    for e in withheld.effects() {
-        let theta = bench.truth_of(e);
-        e.inject(&theta, &mut rig);
-        e.apply(&theta, &mut truth_model);
-        e.remove(&mut reference);
-    }
     // Seeds: the series of the training and held-out recordings differ; so does the noise.
     let base = 1000 * seed + 7;
-    let train = vec![record(&rig, &flight, base, base + 1, train_s, &format!("train-s{seed}"))?];
+    let train = vec![record(&sc.rig, &flight, base, base + 1, train_s, &format!("train-s{seed}"))?];
     let holdout: Vec<Log> = (0..bench.holdout_recordings as u64)
-        .map(|i| record(&rig, &flight, base + 10 + i, base + 20 + i, holdout_s, &format!("holdout{}-s{seed}", i + 1)))
+        .map(|i| {
+            record(&sc.rig, &flight, base + 10 + i, base + 20 + i, holdout_s, &format!("holdout{}-s{seed}", i + 1))
+        })
         .collect::<Result<_>>()?;
+    score_recordings(sc, seed, &train, &holdout, cfg, dump)
+}
+
+/// Diagnoses recordings of a scenario's rig against its reference and scores the answer.
+pub fn score_recordings(
+    sc: &Scenario,
+    seed: u64,
+    train: &[Log],
+    holdout: &[Log],
+    cfg: &DiagnosisConfig,
+    dump: Option<&Path>,
+) -> Result<RunResult> {
     let started = Instant::now();
-    let out = super::diagnose(&train, &holdout, &reference, "gap-bench reference", cfg, &|_| {})?;
+    let out = super::diagnose(train, holdout, &sc.reference, "gap-bench reference", cfg, &|_| {})?;
     let diagnose_s = started.elapsed().as_secs_f64();
     if let Some(dir) = dump {
         std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-        super::report::write_json(&out, &dir.join(format!("{}-seed{seed}.json", withheld.label())))?;
+        let name = sc.label.replace(':', "-");
+        super::report::write_json(&out, &dir.join(format!("{name}-seed{seed}.json")))?;
     }
     let d = &out.diagnosis;
-    let found: Vec<String> = d.accepted.iter().map(|a| a.effect.clone()).collect();
-    let wanted = withheld.effects();
-    let top1_hit = match withheld {
-        Withheld::One(e) => found.first().map(String::as_str) == Some(e.name()),
-        _ => false,
-    };
-    let all_found = wanted.iter().all(|e| found.iter().any(|f| f == e.name()));
+    let found: Vec<String> = d.accepted.iter().map(|a| a.label.clone()).collect();
+    let top1_hit = sc.expected.len() == 1 && found.first() == Some(&sc.expected[0].0.label());
+    let all_found = sc.expected.iter().all(|(c, _)| found.contains(&c.label()));
     let mut parameter_error = BTreeMap::new();
-    for e in &wanted {
-        if let Some(a) = d.accepted.iter().find(|a| a.effect == e.name()) {
-            let truth = bench.truth_of(*e);
-            let est: Vec<f64> =
-                e.param_names().iter().map(|n| a.parameters.get(n).copied().unwrap_or(f64::NAN)).collect();
-            let num: f64 = est.iter().zip(&truth).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-            let den: f64 = truth.iter().map(|b| b * b).sum::<f64>().sqrt();
-            parameter_error.insert(e.name().to_string(), num / den.max(1e-300));
+    let mut parameter_errors = BTreeMap::new();
+    for (c, truth) in &sc.expected {
+        let Some(a) = d.accepted.iter().find(|a| a.label == c.label()) else { continue };
+        let mut per = BTreeMap::new();
+        for (n, t) in c.param_names().iter().zip(truth) {
+            if *t != 0.0 {
+                let est = a.parameters.get(n).copied().unwrap_or(f64::NAN);
+                per.insert(n.clone(), ((est - t) / t).abs());
+            }
         }
+        parameter_error.insert(c.label(), per.values().copied().fold(0.0, f64::max));
+        parameter_errors.insert(c.label(), per);
     }
+    let insignificant = d
+        .accepted
+        .iter()
+        .filter(|a| {
+            let Some(c) = Change::from_label(&a.label) else { return false };
+            let nulls = c.null_values(&sc.reference);
+            c.param_names().iter().zip(nulls).any(|(n, null)| match (null, a.interval.get(n)) {
+                (Some(v), Some(iv)) => !a.held.contains(n) && iv[0] <= v && v <= iv[1],
+                _ => false,
+            })
+        })
+        .map(|a| a.label.clone())
+        .collect();
     // The true model's held-out cost: the floor that no model of this family can beat.
-    let sigma = noise_sigma(&train, &cfg.noise_floor);
-    let hold_ds = Dataset::new(&holdout, &cfg.windows, sigma, cfg.windows.holdout_max_windows * holdout.len());
+    let sigma = noise_sigma(train, &cfg.noise_floor);
+    let hold_ds = Dataset::new(holdout, &cfg.windows, sigma, cfg.windows.holdout_max_windows * holdout.len());
     let prep = |m: &ModelSpec| Prepared::new(m).map_err(|e| anyhow!("{e}"));
-    let c_true = hold_ds.stats(&prep(&truth_model)?).normalised();
+    let c_true = hold_ds.stats(&prep(&sc.truth)?).normalised();
     // The diagnosis scored the reference on the same held-out windows with the same σ.
     let c_ref = d.holdout_cost[0];
     let c_aug = d.holdout_cost.last().copied().unwrap_or(c_ref);
     let gap = c_ref - c_true;
     Ok(RunResult {
-        withheld: withheld.label(),
+        withheld: sc.label.clone(),
         seed,
         found,
         top1_hit,
         all_found,
         parameter_error,
+        parameter_errors,
+        insignificant,
         holdout_gap_closed: if gap > 1e-9 { (c_ref - c_aug) / gap } else { f64::NAN },
+        holdout_gap_closed_vs_floor: d.how_far.gap_closed.unwrap_or(f64::NAN),
         reference_cost: c_ref,
         augmented_cost: c_aug,
         true_cost: c_true,
+        achievable_floor: d.how_far.achievable_floor,
+        warnings: d.warnings.clone(),
         diagnose_s,
     })
 }
@@ -308,10 +445,14 @@ pub struct EffectRow {
     pub effect: String,
     pub runs: usize,
     pub top1_hit_rate: f64,
+    /// Median over runs of the largest per-parameter relative error.
     pub median_parameter_error: f64,
-    /// Fraction of the runs' found effects whose parameters are within 10 % of the truth.
+    /// Fraction of the runs' found changes whose every parameter is within 10 % of the truth.
     pub parameters_within_10_percent: f64,
     pub median_holdout_gap_closed: f64,
+    pub median_gap_closed_vs_floor: f64,
+    /// Runs that accepted a change with an interval holding its null value.
+    pub insignificant_runs: usize,
     pub median_diagnose_s: f64,
 }
 
@@ -324,52 +465,54 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Summarises runs of one withheld label.
+/// Summarises runs of one label.
 pub fn summarise(label: &str, runs: &[RunResult]) -> EffectRow {
     let mine: Vec<&RunResult> = runs.iter().filter(|r| r.withheld == label).collect();
     let n = mine.len().max(1) as f64;
+    let errs: Vec<f64> = mine.iter().flat_map(|r| r.parameter_error.values().copied()).collect();
     EffectRow {
         effect: label.to_string(),
         runs: mine.len(),
         top1_hit_rate: mine.iter().filter(|r| r.top1_hit || (label.contains('+') && r.all_found)).count() as f64 / n,
-        median_parameter_error: median(mine.iter().flat_map(|r| r.parameter_error.values().copied()).collect()),
-        parameters_within_10_percent: {
-            let errs: Vec<f64> = mine.iter().flat_map(|r| r.parameter_error.values().copied()).collect();
-            errs.iter().filter(|e| **e <= 0.10).count() as f64 / errs.len().max(1) as f64
-        },
+        median_parameter_error: median(errs.clone()),
+        parameters_within_10_percent: errs.iter().filter(|e| **e <= 0.10).count() as f64 / errs.len().max(1) as f64,
         median_holdout_gap_closed: median(mine.iter().map(|r| r.holdout_gap_closed).collect()),
+        median_gap_closed_vs_floor: median(mine.iter().map(|r| r.holdout_gap_closed_vs_floor).collect()),
+        insignificant_runs: mine.iter().filter(|r| !r.insignificant.is_empty()).count(),
         median_diagnose_s: median(mine.iter().map(|r| r.diagnose_s).collect()),
     }
 }
 
-/// The printed table.
+/// The printed table (`nulls`: the runs with nothing to find).
 pub fn table(rows: &[EffectRow], nulls: &[RunResult]) -> String {
     let mut s = format!(
-        "{:<40} {:>5} {:>9} {:>11} {:>9} {:>11} {:>9}\n",
-        "withheld", "runs", "top-1/all", "param err", "<=10 %", "gap closed", "diag [s]"
+        "{:<44} {:>5} {:>9} {:>9} {:>7} {:>9} {:>9} {:>6} {:>8}\n",
+        "case", "runs", "top-1/all", "param err", "<=10 %", "closed/C*", "closed/fl", "insig", "diag [s]"
     );
     for r in rows {
         s += &format!(
-            "{:<40} {:>5} {:>8.0}% {:>10.1}% {:>8.0}% {:>10.1}% {:>9.1}\n",
+            "{:<44} {:>5} {:>8.0}% {:>8.1}% {:>6.0}% {:>8.1}% {:>8.1}% {:>6} {:>8.1}\n",
             r.effect,
             r.runs,
             100.0 * r.top1_hit_rate,
             100.0 * r.median_parameter_error,
             100.0 * r.parameters_within_10_percent,
             100.0 * r.median_holdout_gap_closed,
+            100.0 * r.median_gap_closed_vs_floor,
+            r.insignificant_runs,
             r.median_diagnose_s
         );
     }
     let fp = nulls.iter().filter(|r| !r.found.is_empty()).count();
     s += &format!(
-        "null runs: {} of {} flagged an effect (false-positive rate {:.1} %){}\n",
+        "null runs: {} of {} flagged a change (false-positive rate {:.1} %){}\n",
         fp,
         nulls.len(),
         100.0 * fp as f64 / nulls.len().max(1) as f64,
         nulls
             .iter()
             .filter(|r| !r.found.is_empty())
-            .map(|r| format!(" [seed {}: {}]", r.seed, r.found.join(",")))
+            .map(|r| format!(" [{} seed {}: {}]", r.withheld, r.seed, r.found.join(",")))
             .collect::<String>()
     );
     s

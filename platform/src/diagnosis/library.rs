@@ -25,6 +25,38 @@ pub struct ModelSpec {
     pub gyro: GyroErrors,
 }
 
+impl ModelSpec {
+    /// The model a rig configuration describes: its plant, and its rate gyro's deterministic errors
+    /// when `effects.sensor_errors` is on (`[sensors.rate_gyro]`, the same the simulated rig uses).
+    pub fn from_rig(rig: RigConfig) -> ModelSpec {
+        let g = &rig.sensors.rate_gyro;
+        let gyro = if rig.effects.sensor_errors {
+            GyroErrors {
+                bias_rad_s: g.bias_deg_s.map(|b| b.to_radians()),
+                scale_error: g.scale_factor_error,
+                misalignment_rad: g.misalignment_rad,
+            }
+        } else {
+            GyroErrors::default()
+        };
+        ModelSpec { rig, gyro }
+    }
+
+    /// The rig configuration of this model: the plant, with the gyro's errors in
+    /// `[sensors.rate_gyro]` (and `effects.sensor_errors` on if any is nonzero).
+    pub fn to_rig(&self) -> RigConfig {
+        let mut rig = self.rig.clone();
+        let g = &mut rig.sensors.rate_gyro;
+        g.bias_deg_s = self.gyro.bias_rad_s.map(|b| b.to_degrees());
+        g.scale_factor_error = self.gyro.scale_error;
+        g.misalignment_rad = self.gyro.misalignment_rad;
+        if self.gyro != GyroErrors::default() {
+            rig.effects.sensor_errors = true;
+        }
+        rig
+    }
+}
+
 /// One library effect.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -32,6 +64,7 @@ pub enum Effect {
     CoulombFriction,
     ViscousFriction,
     StribeckFriction,
+    FrictionHump,
     BrakingTorque,
     DeadZone,
     GimbalLag,
@@ -53,10 +86,11 @@ pub struct ParamKind {
 }
 
 impl Effect {
-    pub const ALL: [Effect; 14] = [
+    pub const ALL: [Effect; 15] = [
         Effect::CoulombFriction,
         Effect::ViscousFriction,
         Effect::StribeckFriction,
+        Effect::FrictionHump,
         Effect::BrakingTorque,
         Effect::DeadZone,
         Effect::GimbalLag,
@@ -75,6 +109,7 @@ impl Effect {
             Effect::CoulombFriction => "coulomb_friction",
             Effect::ViscousFriction => "viscous_friction",
             Effect::StribeckFriction => "stribeck_friction",
+            Effect::FrictionHump => "friction_hump",
             Effect::BrakingTorque => "braking_torque",
             Effect::DeadZone => "dead_zone",
             Effect::GimbalLag => "gimbal_lag",
@@ -99,11 +134,16 @@ impl Effect {
             Effect::CoulombFriction => "Coulomb friction of each wheel (Table 3, T_s0)",
             Effect::ViscousFriction => "viscous friction of each wheel (Table 3, b)",
             Effect::StribeckFriction => "Stribeck friction bump near zero wheel speed (same for the four bearings)",
+            Effect::FrictionHump => {
+                "friction hump away from rest, zero at rest and largest at a middle wheel speed (same for the four bearings)"
+            }
             Effect::BrakingTorque => "amplifier braking torque when command opposes speed",
             Effect::DeadZone => "torque-command dead-zone of each wheel amplifier",
             Effect::GimbalLag => "gimbal rate servo lag, K/(tau s + 1) (Fig. 7)",
             Effect::CmOffset => "centre-of-mass offset from the centre of rotation (gravity torque, Eq. 3)",
-            Effect::InertiaError => "platform principal inertias differ from the model (relative)",
+            Effect::InertiaError => {
+                "platform inertia: the diagonal entries Ixx, Iyy, Izz differ from the model (relative; the products are kept)"
+            }
             Effect::GyroBias => "rate-gyro bias",
             Effect::GyroScale => "rate-gyro scale-factor error",
             Effect::Misalignment => "rate-gyro axes misaligned from the body axes",
@@ -118,7 +158,7 @@ impl Effect {
         match self {
             Effect::CoulombFriction => &[ParamKind { key: "coulomb_nm", count: N_UNITS }],
             Effect::ViscousFriction => &[ParamKind { key: "viscous_nm_s_per_rad", count: N_UNITS }],
-            Effect::StribeckFriction => {
+            Effect::StribeckFriction | Effect::FrictionHump => {
                 &[ParamKind { key: "peak_nm", count: 1 }, ParamKind { key: "speed_rad_s", count: 1 }]
             }
             Effect::BrakingTorque => &[ParamKind { key: "coefficient_nm_s_per_rad", count: N_UNITS }],
@@ -190,8 +230,8 @@ impl Effect {
         !matches!(self, Effect::GyroBias | Effect::GyroScale | Effect::Misalignment)
     }
 
-    /// Whether `m` lacks the effect (so it is a candidate). Relative corrections (inertia, thrust,
-    /// gyro errors) are always candidates.
+    /// Whether `m` lacks the effect (so adding it is a candidate). Relative corrections (inertia,
+    /// thrust) always are.
     pub fn is_missing(self, m: &ModelSpec) -> bool {
         let e = &m.rig.effects;
         let wd = &m.rig.wheel_drive;
@@ -200,17 +240,76 @@ impl Effect {
             Effect::CoulombFriction => !e.coulomb_friction || zero(&wd.friction.coulomb_nm),
             Effect::ViscousFriction => !e.viscous_friction || zero(&wd.friction.viscous_nm_s_per_rad),
             Effect::StribeckFriction => !e.stribeck_friction || zero(&wd.friction.stribeck_peak_nm),
+            Effect::FrictionHump => !e.friction_hump || zero(&wd.friction.hump_peak_nm),
             Effect::BrakingTorque => !e.braking_torque || zero(&wd.braking.coefficient_nm_s_per_rad),
             Effect::DeadZone => !e.dead_zone || zero(&wd.dead_zone_nm),
             Effect::GimbalLag => !e.gimbal_lag,
             Effect::CmOffset => !e.cm_offset || zero(&m.rig.platform.cm_offset_m),
             Effect::TimeDelay => !e.time_delay || m.rig.actuator_delay.delay_s == 0.0,
             Effect::AeroDrag => !e.aero_drag || m.rig.aero_drag.coefficient_n_m_s2_per_rad2 == 0.0,
-            Effect::InertiaError
-            | Effect::GyroBias
-            | Effect::GyroScale
-            | Effect::Misalignment
-            | Effect::ThrustError => true,
+            // A reference with gyro errors (a corrected model written by `--write-model`) has them.
+            Effect::GyroBias => zero(&m.gyro.bias_rad_s),
+            Effect::GyroScale => zero(&m.gyro.scale_error),
+            Effect::Misalignment => zero(&m.gyro.misalignment_rad),
+            Effect::InertiaError | Effect::ThrustError => true,
+        }
+    }
+
+    /// Relative corrections (multiplying the model's inertia or thrust): their absent value is "as
+    /// the model has it", so they are never present in, or removed from, a reference.
+    pub fn is_relative(self) -> bool {
+        matches!(self, Effect::InertiaError | Effect::ThrustError)
+    }
+
+    /// The `[effects]` switch of the rig configuration that turns it on or off.
+    pub fn switch(self) -> Option<&'static str> {
+        Some(match self {
+            Effect::CoulombFriction => "coulomb_friction",
+            Effect::ViscousFriction => "viscous_friction",
+            Effect::StribeckFriction => "stribeck_friction",
+            Effect::FrictionHump => "friction_hump",
+            Effect::BrakingTorque => "braking_torque",
+            Effect::DeadZone => "dead_zone",
+            Effect::GimbalLag => "gimbal_lag",
+            Effect::CmOffset => "cm_offset",
+            Effect::TimeDelay => "time_delay",
+            Effect::AeroDrag => "aero_drag",
+            Effect::GyroBias | Effect::GyroScale | Effect::Misalignment => "sensor_errors",
+            Effect::InertiaError | Effect::ThrustError => return None,
+        })
+    }
+
+    /// Per parameter, the value at which the effect does nothing (`None`: a parameter that means
+    /// nothing on its own, the Stribeck speed).
+    pub fn absent_values(self) -> Vec<Option<f64>> {
+        match self {
+            Effect::StribeckFriction | Effect::FrictionHump => vec![Some(0.0), None],
+            // No lag: tau = 0 and K = 1.
+            Effect::GimbalLag => vec![Some(0.0), Some(1.0)],
+            e => vec![Some(0.0); e.n_params()],
+        }
+    }
+
+    /// The effect's parameters as `m` has them (the reference's values of a present effect; zeros
+    /// for the relative corrections). The first unit's value where the library fits one for all.
+    pub fn current(self, m: &ModelSpec) -> Vec<f64> {
+        let rig = &m.rig;
+        let wd = &rig.wheel_drive;
+        match self {
+            Effect::CoulombFriction => wd.friction.coulomb_nm.to_vec(),
+            Effect::ViscousFriction => wd.friction.viscous_nm_s_per_rad.to_vec(),
+            Effect::StribeckFriction => vec![wd.friction.stribeck_peak_nm[0], wd.friction.stribeck_speed_rad_s[0]],
+            Effect::FrictionHump => vec![wd.friction.hump_peak_nm[0], wd.friction.hump_speed_rad_s[0]],
+            Effect::BrakingTorque => wd.braking.coefficient_nm_s_per_rad.to_vec(),
+            Effect::DeadZone => wd.dead_zone_nm.to_vec(),
+            Effect::GimbalLag => vec![rig.gimbal_servo.time_constant_s[0], rig.gimbal_servo.gain[0]],
+            Effect::CmOffset => rig.platform.cm_offset_m.to_vec(),
+            Effect::TimeDelay => vec![rig.actuator_delay.delay_s],
+            Effect::AeroDrag => vec![rig.aero_drag.coefficient_n_m_s2_per_rad2],
+            Effect::GyroBias => m.gyro.bias_rad_s.to_vec(),
+            Effect::GyroScale => m.gyro.scale_error.to_vec(),
+            Effect::Misalignment => m.gyro.misalignment_rad.to_vec(),
+            Effect::InertiaError | Effect::ThrustError => vec![0.0; self.n_params()],
         }
     }
 
@@ -236,6 +335,11 @@ impl Effect {
                 // resolve four peaks (the Coulomb level, seen at every speed, is per wheel).
                 wd.friction.stribeck_peak_nm = [p[0]; N_UNITS];
                 wd.friction.stribeck_speed_rad_s = [p[1]; N_UNITS];
+            }
+            Effect::FrictionHump => {
+                e.friction_hump = true;
+                wd.friction.hump_peak_nm = [p[0]; N_UNITS];
+                wd.friction.hump_speed_rad_s = [p[1]; N_UNITS];
             }
             Effect::BrakingTorque => {
                 e.braking_torque = true;
@@ -298,6 +402,7 @@ impl Effect {
             Effect::CoulombFriction => e.coulomb_friction = false,
             Effect::ViscousFriction => e.viscous_friction = false,
             Effect::StribeckFriction => e.stribeck_friction = false,
+            Effect::FrictionHump => e.friction_hump = false,
             Effect::BrakingTorque => e.braking_torque = false,
             Effect::DeadZone => e.dead_zone = false,
             Effect::GimbalLag => e.gimbal_lag = false,

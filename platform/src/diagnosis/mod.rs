@@ -7,18 +7,22 @@
 //! on held-out recordings ([`search`]) → the where-table ([`where_table`]), sensor checks
 //! ([`consistency`]) → JSON and an HTML page ([`report`]). [`gap_bench`] proves it blind.
 
+pub mod change;
 pub mod cli;
 pub mod config;
 pub mod consistency;
 pub mod evaluate;
 pub mod fit;
+pub mod friction_curve;
 pub mod gap_bench;
+pub mod independent;
 pub mod library;
 pub mod log;
 pub mod report;
 pub mod sanity;
 pub mod search;
 pub mod where_table;
+pub mod write_model;
 
 use anyhow::{Result, anyhow, bail};
 use config::DiagnosisConfig;
@@ -40,8 +44,29 @@ pub struct ChannelRow {
     pub holdout_rms_reference: f64,
     /// ... after each accepted effect, in order.
     pub holdout_rms_after: Vec<f64>,
-    /// Fraction of this channel's gap above its noise closed by all accepted effects.
-    pub gap_closed: f64,
+    /// Held-out mean r² the corrected model scores on its own bootstrap data (the floor).
+    pub achievable_floor: f64,
+    /// Fraction of this channel's gap above its achievable floor closed by all accepted changes
+    /// (`None`: the reference is within 5 % of the floor on this channel).
+    pub gap_closed: Option<f64>,
+}
+
+/// How far the accepted changes shrink the gap, against an honest floor.
+#[derive(Debug, Clone, Serialize)]
+pub struct HowFar {
+    /// Held-out mean normalised r² of the reference model.
+    pub reference_cost: f64,
+    /// ... of the corrected model (the reference with every accepted change).
+    pub corrected_cost: f64,
+    /// Pure white noise scores 1.
+    pub noise_floor: f64,
+    /// What the corrected model scores on data simulated from itself around the same windows with
+    /// the measured noise (parametric bootstrap): start-state errors and noise, no model error.
+    pub achievable_floor: f64,
+    /// (reference − corrected) / (reference − achievable floor); `None` when the reference has no
+    /// gap above that floor.
+    pub gap_closed: Option<f64>,
+    pub note: String,
 }
 
 /// The figures of the run.
@@ -69,6 +94,10 @@ pub struct Diagnosis {
     pub consistency: Vec<consistency::ConsistencyCheck>,
     /// Held-out mean normalised cost: the reference, then after each accepted effect.
     pub holdout_cost: Vec<f64>,
+    pub how_far: HowFar,
+    /// Per wheel, the torque the reference and the corrected model leave unexplained, against
+    /// wheel speed (training recordings).
+    pub friction_curves: Vec<friction_curve::FrictionCurve>,
     pub thresholds: BTreeMap<String, f64>,
     pub run: RunInfo,
     /// Warnings about the recordings (sanity checks before fitting, and others).
@@ -80,6 +109,8 @@ pub struct Outcome {
     pub diagnosis: Diagnosis,
     pub reference: ModelSpec,
     pub augmented: ModelSpec,
+    /// The accepted changes with their parameters, in order (what built `augmented`).
+    pub applied: Vec<search::Applied>,
     pub sigma: [f64; N_CH],
 }
 
@@ -123,6 +154,7 @@ pub fn diagnose(
             );
         }
     }
+    warnings.extend(evidence_warnings(train, &train_ds, &hold_ds, cfg));
     let found = search::search(&train_ds, &hold_ds, reference, cfg, progress)?;
     let augmented = search::build_model(reference, &found.accepted);
     progress("where-table");
@@ -133,22 +165,39 @@ pub fn diagnose(
         where_table::where_table("reference", &ref_p, &hold_ds, &flags),
         where_table::where_table("augmented", &aug_p, &hold_ds, &flags),
     ];
+    progress("achievable floor (bootstrap)");
+    let floor = hold_ds.bootstrap_floor(&aug_p, cfg.floor.draws);
     let hs = &found.holdout_stats;
+    let how_far = how_far(hs, &floor, cfg);
+    let mut accepted = found.report;
+    let gap = how_far.reference_cost - how_far.achievable_floor.min(how_far.corrected_cost);
+    for (i, a) in accepted.iter_mut().enumerate() {
+        a.holdout_gap_closed = how_far.gap_closed.map(|_| (hs[i].normalised() - hs[i + 1].normalised()) / gap);
+    }
+    if how_far.gap_closed.is_none() {
+        warnings.push(how_far.note.clone());
+    }
     let channels = (0..N_CH)
         .map(|c| {
             let info = CHANNELS[c];
             let rms = |s: &evaluate::Stats| s.rms_si(c, &sigma) * info.to_display;
-            let before = hs[0].sum_sq[c] / hs[0].samples.max(1) as f64;
-            let after = hs.last().map(|s| s.sum_sq[c] / s.samples.max(1) as f64).unwrap_or(before);
+            let per = |s: &evaluate::Stats| s.sum_sq[c] / s.samples.max(1) as f64;
+            let (before, after, fl) = (per(&hs[0]), hs.last().map(per).unwrap_or(per(&hs[0])), per(&floor));
             ChannelRow {
                 channel: info.name.to_string(),
                 unit: info.unit.to_string(),
                 noise_sigma: sigma[c] * info.to_display,
                 holdout_rms_reference: rms(&hs[0]),
                 holdout_rms_after: hs[1..].iter().map(rms).collect(),
-                gap_closed: if before > 1.05 { ((before - after) / (before - 1.0)).clamp(-1.0, 1.0) } else { 0.0 },
+                achievable_floor: fl,
+                gap_closed: (before > 1.05 * fl).then(|| (before - after) / (before - fl)),
             }
         })
+        .collect();
+    progress("friction curves");
+    let friction_curves = [("reference", &ref_p), ("corrected", &aug_p)]
+        .into_iter()
+        .flat_map(|(n, p)| friction_curve::friction_curves(n, p, &train_ds, &reference.rig, &cfg.friction_curve))
         .collect();
     let rig = &reference.rig;
     let all: Vec<Log> = train.iter().chain(holdout).cloned().collect();
@@ -166,12 +215,14 @@ pub fn diagnose(
         reference_model: reference_name.to_string(),
         training: train.iter().map(|l| l.name.clone()).collect(),
         holdout: holdout.iter().map(|l| l.name.clone()).collect(),
-        accepted: found.report,
+        accepted,
         candidates: found.candidates,
         where_,
         channels,
         consistency,
         holdout_cost: hs.iter().map(|s| s.normalised()).collect(),
+        how_far,
+        friction_curves,
         thresholds,
         run: RunInfo {
             wall_s: started.elapsed().as_secs_f64(),
@@ -182,5 +233,96 @@ pub fn diagnose(
         },
         warnings,
     };
-    Ok(Outcome { diagnosis, reference: reference.clone(), augmented, sigma })
+    Ok(Outcome { diagnosis, reference: reference.clone(), augmented, applied: found.accepted, sigma })
+}
+
+/// The reference's and the corrected model's held-out costs against the floors.
+fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, cfg: &DiagnosisConfig) -> HowFar {
+    let reference_cost = hs[0].normalised();
+    let corrected_cost = hs.last().map(|s| s.normalised()).unwrap_or(reference_cost);
+    let achievable_floor = floor.normalised();
+    let has_gap = reference_cost - achievable_floor > cfg.floor.min_gap_above_floor * achievable_floor;
+    // The floor is an estimate (within ~0.005 of the true model's cost on the gap-bench): a
+    // corrected model below it has closed the whole gap, not more than all of it.
+    let gap = reference_cost - achievable_floor.min(corrected_cost);
+    let gap_closed = has_gap.then(|| (reference_cost - corrected_cost) / gap);
+    let note = match gap_closed {
+        Some(g) => format!(
+            "held-out mean r²: reference {reference_cost:.4}, corrected {corrected_cost:.4}, achievable floor \
+             {achievable_floor:.4} (noise alone 1): {:.1} % of the gap above the achievable floor closed{}",
+            100.0 * g,
+            if corrected_cost <= achievable_floor { " (the corrected model reaches the floor)" } else { "" }
+        ),
+        None => format!(
+            "the reference model has no held-out gap above the achievable floor (reference {reference_cost:.4}, \
+             floor {achievable_floor:.4}, noise alone 1): nothing to close, no share is given"
+        ),
+    };
+    HowFar { reference_cost, corrected_cost, noise_floor: 1.0, achievable_floor, gap_closed, note }
+}
+
+/// Warnings when the recordings are too short or never visit the regime an effect shows in.
+fn evidence_warnings(train: &[Log], train_ds: &Dataset, hold_ds: &Dataset, cfg: &DiagnosisConfig) -> Vec<String> {
+    let ev = &cfg.evidence;
+    let mut w = Vec::new();
+    let len = cfg.windows.length_s;
+    if train_ds.windows.len() < ev.min_training_windows {
+        w.push(format!(
+            "too little training data: {} windows of {len} s (the acceptance thresholds were calibrated on \
+             at least {}); an accepted effect is weakly supported — record longer sessions",
+            train_ds.windows.len(),
+            ev.min_training_windows
+        ));
+    }
+    if hold_ds.windows.len() < ev.min_holdout_windows {
+        w.push(format!(
+            "too little held-out data: {} windows of {len} s (at least {} wanted); the held-out test is weak",
+            hold_ds.windows.len(),
+            ev.min_holdout_windows
+        ));
+    }
+    // Occupancy of each regime over the training recordings (any channel flagged).
+    let mut hits = [0usize; where_table::REGIMES.len()];
+    let mut n = 0usize;
+    for l in train {
+        for f in where_table::regime_flags(l, &cfg.regimes) {
+            let any = f.iter().fold(0u8, |a, b| a | b);
+            for (i, h) in hits.iter_mut().enumerate() {
+                *h += usize::from(any & (1 << i) != 0);
+            }
+            n += 1;
+        }
+    }
+    let what = [
+        (
+            "wheel_near_zero",
+            "wheel speeds never near zero: stiction and Stribeck friction are not identifiable (run the wheels through zero)",
+        ),
+        (
+            "command_opposes_speed",
+            "the wheel command never opposes the wheel speed: the braking torque is not identifiable (decelerate a spinning wheel)",
+        ),
+        (
+            "inside_dead_zone",
+            "wheel commands never inside the dead-zone: a dead-zone is not identifiable (small commands near zero)",
+        ),
+        ("thruster_firing", "no thruster firing: thrust errors are not identifiable (fly a thruster segment)"),
+        (
+            "gimbal_transient",
+            "no gimbal rate steps: the gimbal servo lag is not identifiable (CMG or VSCMG set-point steps)",
+        ),
+        (
+            "large_tilt",
+            "the platform never tilts far: a centre-of-mass offset below the pivot is weakly identifiable (tilt set-points of a few degrees)",
+        ),
+    ];
+    for (regime, message) in what {
+        if let Some(i) = where_table::REGIMES.iter().position(|r| *r == regime) {
+            let frac = hits[i] as f64 / n.max(1) as f64;
+            if frac < ev.min_regime_fraction {
+                w.push(format!("{message} ({regime}: {:.2} % of the training samples)", 100.0 * frac));
+            }
+        }
+    }
+    w
 }

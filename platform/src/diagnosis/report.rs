@@ -114,7 +114,7 @@ const MAPS: [MapSpec; 6] = [
         xlabel: "wheel speed [rpm]",
         x: |l, k, c| l.y[k][c] * 30.0 / std::f64::consts::PI,
         channels: &[WHEEL, WHEEL + 1, WHEEL + 2, WHEEL + 3],
-        reveals: "coulomb_friction, viscous_friction, stribeck_friction, braking_torque",
+        reveals: "coulomb_friction, viscous_friction, stribeck_friction, friction_hump, braking_torque",
     },
     MapSpec {
         title: "wheel-speed residual vs torque command",
@@ -194,41 +194,47 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
         d.run.wall_s,
         d.run.threads
     );
-    h.push_str("<h2>Which: accepted effects</h2>");
+    if !d.warnings.is_empty() {
+        h.push_str("<h2>Warnings</h2><ul>");
+        for w in &d.warnings {
+            let _ = write!(h, "<li class='no'>{}</li>", esc(w));
+        }
+        h.push_str("</ul>");
+    }
+    h.push_str("<h2>Which: accepted changes of the model</h2>");
     if d.accepted.is_empty() {
-        h.push_str("<p>No effect passed the acceptance test: the reference model explains the held-out recordings as well as any candidate.</p>");
+        h.push_str("<p>No change passed the acceptance test: the reference model explains the held-out recordings as well as any candidate.</p>");
     } else {
-        h.push_str("<table><tr><th>round</th><th>effect</th><th>parameters (95 % interval)</th><th>held-out improvement</th><th>gap closed</th></tr>");
+        h.push_str("<table><tr><th>round</th><th>change</th><th>what to change in the model</th><th>held-out improvement</th><th>gap closed</th></tr>");
         for a in &d.accepted {
-            let params: Vec<String> = a
-                .parameters
+            let alts: Vec<String> = a
+                .alternatives
                 .iter()
-                .map(|(k, v)| {
-                    let i = a.interval.get(k).copied().unwrap_or([f64::NAN; 2]);
-                    format!("{k} = {v:.4e} [{:.3e}, {:.3e}]", i[0], i[1])
-                })
+                .map(|x| format!("nearly as good: {} ({:.2} %)", x.change, 100.0 * x.holdout_improvement))
                 .collect();
             let _ = write!(
                 h,
-                "<tr><td>{}</td><td><b>{}</b><br><small>{}</small></td><td>{}</td><td>{:.2} %</td><td>{:.1} %</td></tr>",
+                "<tr><td>{}</td><td><b>{}</b><br><small>{}</small></td><td>{}<br><small>{}</small></td><td>{:.2} %</td><td>{}</td></tr>",
                 a.round,
-                a.effect,
+                esc(&a.label),
                 esc(&a.description),
-                params.join("<br>"),
+                esc(&a.advice),
+                esc(&alts.join("; ")),
                 100.0 * a.holdout_improvement,
-                100.0 * a.holdout_gap_closed
+                a.holdout_gap_closed.map(|g| format!("{:.1} %", 100.0 * g)).unwrap_or_else(|| "—".into())
             );
         }
         h.push_str("</table>");
     }
-    h.push_str("<h2>Candidates</h2><table><tr><th>round</th><th>effect</th><th>screened</th><th>training</th><th>held out</th><th>verdict</th></tr>");
+    let _ = write!(h, "<p><b>How far:</b> {}</p>", esc(&d.how_far.note));
+    h.push_str("<h2>Candidates</h2><table><tr><th>round</th><th>change</th><th>screened</th><th>training</th><th>held out</th><th>verdict</th></tr>");
     for c in &d.candidates {
         let f = |v: Option<f64>| v.map(|x| format!("{:.3} %", 100.0 * x)).unwrap_or_default();
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{:.3} %</td><td>{}</td><td>{}</td><td class='{}'>{}</td></tr>",
             c.round,
-            c.effect,
+            esc(&c.label),
             100.0 * c.screened_training_improvement,
             f(c.training_improvement),
             f(c.holdout_improvement),
@@ -236,19 +242,60 @@ pub fn write_html(outcome: &Outcome, holdout: &[Log], cfg: &DiagnosisConfig, dir
             esc(&c.verdict)
         );
     }
-    h.push_str("</table><h2>How far: held-out simulation RMS per channel</h2><table><tr><th>channel</th><th>noise σ</th><th>reference</th><th>after each accepted effect</th><th>gap closed</th></tr>");
+    h.push_str("</table><h2>How far: held-out simulation RMS per channel</h2><table><tr><th>channel</th><th>noise σ</th><th>reference</th><th>after each accepted change</th><th>achievable floor (mean r²)</th><th>gap closed</th></tr>");
     for c in &d.channels {
         let after: Vec<String> = c.holdout_rms_after.iter().map(|v| format!("{v:.4}")).collect();
         let _ = write!(
             h,
-            "<tr><td>{} [{}]</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{:.0} %</td></tr>",
+            "<tr><td>{} [{}]</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{:.3}</td><td>{}</td></tr>",
             c.channel,
             c.unit,
             c.noise_sigma,
             c.holdout_rms_reference,
             after.join(" → "),
-            100.0 * c.gap_closed
+            c.achievable_floor,
+            c.gap_closed.map(|g| format!("{:.0} %", 100.0 * g)).unwrap_or_else(|| "—".into())
         );
+    }
+    h.push_str("</table><h2>Friction seen as a curve</h2><p>Per wheel, the torque each model leaves unexplained (τ_real − τ_model, mN m; negative: more drag than modelled) against wheel speed, with 95 % intervals, from the training recordings. A law the library lacks shows as its own shape.</p>");
+    for c in d.friction_curves.iter().filter(|c| c.model == "reference") {
+        let corrected = d.friction_curves.iter().find(|x| x.model == "corrected" && x.wheel == c.wheel);
+        let pts = |fc: &super::friction_curve::FrictionCurve| -> Vec<(f64, f64)> {
+            fc.bins
+                .iter()
+                .filter(|b| b.segments > 0)
+                .map(|b| (0.5 * (b.lo_rpm + b.hi_rpm), 1e3 * b.residual_torque_nm))
+                .collect()
+        };
+        let mut series = vec![("reference", "#c33", pts(c))];
+        if let Some(k) = corrected {
+            series.push(("corrected", "#27c", pts(k)));
+        }
+        h.push_str(&svg_plot(&format!("wheel {}: residual torque", c.wheel), "wheel speed [rpm]", "mN m", &series));
+    }
+    h.push_str("<table><tr><th>wheel</th><th>speed bin [rpm]</th><th>segments</th><th>reference [mN m] (95 %)</th><th>corrected [mN m] (95 %)</th></tr>");
+    for c in d.friction_curves.iter().filter(|c| c.model == "reference") {
+        let corrected = d.friction_curves.iter().find(|x| x.model == "corrected" && x.wheel == c.wheel);
+        for (i, b) in c.bins.iter().enumerate().filter(|(_, b)| b.segments > 0) {
+            let cell = |b: &super::friction_curve::FrictionBin| {
+                format!(
+                    "{:.3} [{:.3}, {:.3}]",
+                    1e3 * b.residual_torque_nm,
+                    1e3 * b.interval_nm[0],
+                    1e3 * b.interval_nm[1]
+                )
+            };
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.0} .. {:.0}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                c.wheel,
+                b.lo_rpm,
+                b.hi_rpm,
+                b.segments,
+                cell(b),
+                corrected.and_then(|k| k.bins.get(i)).map(cell).unwrap_or_default()
+            );
+        }
     }
     h.push_str("</table><h2>Where: share of the unexplained error</h2>");
     for w in &d.where_ {

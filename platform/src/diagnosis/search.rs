@@ -1,40 +1,78 @@
-//! The search: which missing effects explain the gap, in what order, and how far each closes it.
+//! The search: which changes of the reference model explain the gap, in what order, and how far
+//! each closes it.
 //!
-//! Round by round (forward selection): every library effect the current model lacks is screened
-//! with one damped Gauss–Newton step on the training recordings; the best `screen_top` are fitted
-//! fully, jointly with the effects already accepted (so a pair withheld together is not fitted
-//! into one effect's parameters), then scored on the held-out recordings. The best-scoring
-//! candidate is accepted only if it
+//! Round by round (forward selection over [`Change`]s: an effect added, a present one re-fitted,
+//! or a present one removed): every change not yet made is screened with one damped Gauss–Newton
+//! step on the training recordings; the best `screen_top` are fitted fully, jointly with the
+//! changes already accepted (so a pair withheld together is not fitted into one effect's
+//! parameters), then scored on the held-out recordings. The best-scoring candidate is accepted
+//! only if it
 //! 1. lowers the held-out cost by at least `accept.min_holdout_improvement` (a threshold calibrated
 //!    on null runs, where nothing is missing),
 //! 2. lowers the cost of *every* held-out recording by at least `min_each_holdout_improvement`,
 //! 3. is physically plausible: no parameter pinned at a bound of its plausible range (unless that
-//!    bound is the effect's "absent" value, e.g. zero friction on one wheel).
+//!    bound is the effect's "absent" value, e.g. zero friction on one wheel),
+//! 4. is significant: a parameter whose 95 % interval holds its null value (zero for an added
+//!    effect, the reference's value for a re-fitted one) is held there and the rest re-fitted; a
+//!    change none of whose parameters is distinguishable from its null is refused.
 //!
-//! The search stops when no candidate passes, or after `accept.max_effects` effects.
+//! When another passing candidate explains nearly as much (`accept.near_tie_fraction` of the
+//! winner's held-out improvement), it is reported beside the winner with its own evidence.
+//! The search stops when no candidate passes, or after `accept.max_effects` changes.
 
+use super::change::{Change, Kind, Spec};
 use super::config::DiagnosisConfig;
 use super::evaluate::{Dataset, Prepared, Stats};
 use super::fit::{FitResult, Problem};
-use super::library::{Effect, ModelSpec};
+use super::library::ModelSpec;
 use anyhow::{Result, anyhow};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// One effect accepted into the model.
+/// A change with its parameters (full length) and which of them are held at their null value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Applied {
+    pub change: Change,
+    pub params: Vec<f64>,
+    pub held: Vec<bool>,
+}
+
+/// A candidate that explained nearly as much as the accepted one.
+#[derive(Debug, Clone, Serialize)]
+pub struct Alternative {
+    pub change: String,
+    pub holdout_improvement: f64,
+    pub parameters: BTreeMap<String, f64>,
+}
+
+/// One change accepted into the model.
 #[derive(Debug, Clone, Serialize)]
 pub struct AcceptedEffect {
+    /// Library name of the effect.
     pub effect: String,
+    /// `missing`, `mis_set` or `over_modelled`.
+    pub change: Kind,
+    /// `effect`, `effect:mis_set`, `effect:over_modelled`.
+    pub label: String,
     pub description: String,
+    /// What to change in the model, in words.
+    pub advice: String,
     pub parameters: BTreeMap<String, f64>,
+    /// The reference model's values of a re-fitted effect.
+    pub reference_parameters: BTreeMap<String, f64>,
     pub interval: BTreeMap<String, [f64; 2]>,
-    /// Fraction of the reference model's held-out gap (normalised cost above the noise floor of 1)
-    /// this effect closed.
-    pub holdout_gap_closed: f64,
+    /// Parameters held at their null value: their interval held it.
+    pub held: Vec<String>,
+    /// Share of the reference's held-out gap above the achievable floor this change closed
+    /// (`None` when the reference has no gap above that floor).
+    pub holdout_gap_closed: Option<f64>,
     /// Relative fall of the held-out cost when it was accepted.
     pub holdout_improvement: f64,
     pub training_improvement: f64,
     pub round: usize,
+    /// Candidates that explained nearly as much (held-out improvement within
+    /// `accept.near_tie_fraction` of this one's).
+    pub alternatives: Vec<Alternative>,
 }
 
 /// Every candidate tried, with its scores.
@@ -42,6 +80,8 @@ pub struct AcceptedEffect {
 pub struct CandidateScore {
     pub round: usize,
     pub effect: String,
+    pub change: Kind,
+    pub label: String,
     /// Relative fall of the training cost after the screening step.
     pub screened_training_improvement: f64,
     /// Whether it was among the best and fitted fully.
@@ -51,61 +91,148 @@ pub struct CandidateScore {
     /// Per held-out recording.
     pub holdout_each: Vec<f64>,
     pub parameters: BTreeMap<String, f64>,
+    pub held: Vec<String>,
     pub plausible: bool,
     pub accepted: bool,
     /// Why it was refused (empty if accepted or not fitted).
     pub verdict: String,
 }
 
-/// The search's outcome: the accepted effects with their fitted parameters, in order.
+/// The search's outcome: the accepted changes with their fitted parameters, in order.
 #[derive(Debug, Clone)]
 pub struct SearchResult {
-    pub accepted: Vec<(Effect, Vec<f64>)>,
+    pub accepted: Vec<Applied>,
     pub report: Vec<AcceptedEffect>,
     pub candidates: Vec<CandidateScore>,
-    /// Held-out stats of the reference, then after each accepted effect.
+    /// Held-out stats of the reference, then after each accepted change.
     pub holdout_stats: Vec<Stats>,
     pub simulations: usize,
 }
 
-/// The best passing candidate of a round so far.
-struct Best {
-    total: f64,
-    effects: Vec<(Effect, Vec<f64>)>,
-    train_stats: Stats,
-    hold: Vec<Stats>,
-    fit: FitResult,
-    index: usize,
-}
-
-/// `reference` with `effects` applied in order.
-pub fn build_model(reference: &ModelSpec, effects: &[(Effect, Vec<f64>)]) -> ModelSpec {
+/// `reference` with `changes` applied in order.
+pub fn build_model(reference: &ModelSpec, changes: &[Applied]) -> ModelSpec {
     let mut m = reference.clone();
-    for (e, p) in effects {
-        e.apply(p, &mut m);
+    for a in changes {
+        a.change.apply(&a.params, &mut m);
     }
     m
 }
 
-fn named(e: Effect, p: &[f64]) -> BTreeMap<String, f64> {
-    e.param_names().into_iter().zip(p.iter().copied()).collect()
+fn named(c: Change, p: &[f64]) -> BTreeMap<String, f64> {
+    c.param_names().into_iter().zip(p.iter().copied()).collect()
 }
 
 fn improvement(before: f64, after: f64) -> f64 {
     (before - after) / before.max(1e-300)
 }
 
-/// Is `p` pinned at a bound that is neither the effect's starting value nor zero?
-fn pinned(e: Effect, p: &[f64], cfg: &DiagnosisConfig) -> Option<String> {
-    for ((name, &v), (lo, hi, _, init)) in e.param_names().iter().zip(p).zip(e.specs(&cfg.library)) {
+/// Is `p` pinned at a bound that is neither the starting value nor zero?
+fn pinned(a: &Applied, specs: &[Spec], cfg: &DiagnosisConfig) -> Option<String> {
+    for (i, (name, (lo, hi, _, init))) in a.change.param_names().iter().zip(specs).enumerate() {
+        if a.held[i] {
+            continue;
+        }
+        let v = a.params[i];
         let m = cfg.accept.bound_margin * (hi - lo);
-        let at_lo = v <= lo + m && lo != init && lo != 0.0;
+        let at_lo = v <= lo + m && lo != init && *lo != 0.0;
         let at_hi = v >= hi - m && hi != init;
         if at_lo || at_hi {
             return Some(format!("{name} = {v:.4e} is pinned at its plausible bound [{lo:.3e}, {hi:.3e}]"));
         }
     }
     None
+}
+
+/// A joint fit's outcome: the fitted blocks, their intervals per block, the fit.
+type JointFit = (Vec<Applied>, Vec<Vec<[f64; 2]>>, FitResult);
+
+/// The parameters of one joint fit: the blocks of changes, their free parameters' positions.
+struct Joint<'r> {
+    reference: &'r ModelSpec,
+    blocks: Vec<Applied>,
+    specs: Vec<Vec<Spec>>,
+}
+
+impl<'r> Joint<'r> {
+    fn new(reference: &'r ModelSpec, blocks: Vec<Applied>, cfg: &DiagnosisConfig) -> Joint<'r> {
+        let specs = blocks.iter().map(|b| b.change.specs(&cfg.library, reference)).collect();
+        Joint { reference, blocks, specs }
+    }
+
+    fn free(&self) -> Vec<(usize, usize)> {
+        let mut v = Vec::new();
+        for (bi, b) in self.blocks.iter().enumerate() {
+            v.extend((0..b.params.len()).filter(|&i| !b.held[i]).map(|i| (bi, i)));
+        }
+        v
+    }
+
+    fn expand(blocks: &[Applied], free: &[(usize, usize)], theta: &[f64]) -> Vec<Applied> {
+        let mut out = blocks.to_vec();
+        for (&(b, i), v) in free.iter().zip(theta) {
+            out[b].params[i] = *v;
+        }
+        out
+    }
+
+    /// Fits the free parameters from the blocks' current values. Returns the fitted blocks, the
+    /// intervals per block (a held parameter's interval is its value), the training stats.
+    fn fit(&self, data: &Dataset, cfg: &DiagnosisConfig, iterations: usize) -> Result<JointFit> {
+        let free = self.free();
+        let blocks = self.blocks.clone();
+        let reference = self.reference;
+        let f2 = free.clone();
+        let build = move |theta: &[f64]| build_model(reference, &Joint::expand(&blocks, &f2, theta));
+        let theta0: Vec<f64> = free.iter().map(|&(b, i)| self.blocks[b].params[i]).collect();
+        let fr = if free.is_empty() {
+            // Nothing to fit (a removal alone): just the cost.
+            let p = Prepared::new(&build(&[])).map_err(|e| anyhow!("model: {e}"))?;
+            FitResult { params: vec![], interval: vec![], stats: data.stats(&p), iterations: 0, simulations: 1 }
+        } else {
+            let problem = Problem {
+                data,
+                build: &build,
+                lower: free.iter().map(|&(b, i)| self.specs[b][i].0).collect(),
+                upper: free.iter().map(|&(b, i)| self.specs[b][i].1).collect(),
+                scale: free.iter().map(|&(b, i)| self.specs[b][i].2).collect(),
+            };
+            problem.fit(&theta0, &cfg.fit, iterations).map_err(|e| anyhow!("fit: {e}"))?
+        };
+        let fitted = Joint::expand(&self.blocks, &free, &fr.params);
+        let mut intervals: Vec<Vec<[f64; 2]>> =
+            fitted.iter().map(|b| b.params.iter().map(|v| [*v, *v]).collect()).collect();
+        for (k, &(b, i)) in free.iter().enumerate() {
+            intervals[b][i] = fr.interval[k];
+        }
+        Ok((fitted, intervals, fr))
+    }
+}
+
+/// The indices of `a`'s free parameters whose interval holds their null value.
+fn insignificant(a: &Applied, interval: &[[f64; 2]], reference: &ModelSpec) -> (Vec<usize>, usize) {
+    let nulls = a.change.null_values(reference);
+    let mut tested = 0;
+    let mut out = Vec::new();
+    for (i, n) in nulls.iter().enumerate() {
+        let Some(n) = n else { continue };
+        if a.held[i] {
+            continue;
+        }
+        tested += 1;
+        let [lo, hi] = interval[i];
+        if lo <= *n && *n <= hi {
+            out.push(i);
+        }
+    }
+    (out, tested)
+}
+
+/// A fully fitted candidate.
+struct Fitted {
+    blocks: Vec<Applied>,
+    intervals: Vec<Vec<[f64; 2]>>,
+    train: Stats,
+    hold: Vec<Stats>,
 }
 
 /// Runs the search. `progress(message)` is called as it goes.
@@ -117,8 +244,8 @@ pub fn search(
     progress: &dyn Fn(&str),
 ) -> Result<SearchResult> {
     let prep = |m: &ModelSpec| Prepared::new(m).map_err(|e| anyhow!("model: {e}"));
-    let mut accepted: Vec<(Effect, Vec<f64>)> = Vec::new();
-    let mut report = Vec::new();
+    let mut accepted: Vec<Applied> = Vec::new();
+    let mut report: Vec<AcceptedEffect> = Vec::new();
     let mut candidates = Vec::new();
     let mut sims = 0;
     let ref_prep = prep(reference)?;
@@ -126,27 +253,26 @@ pub fn search(
     let mut hold_now = holdout.stats_per_log(&ref_prep);
     let hold_total = |v: &[Stats]| v.iter().cloned().fold(Stats::default(), Stats::merge);
     let mut holdout_stats = vec![hold_total(&hold_now)];
-    let gap0 = (holdout_stats[0].normalised() - 1.0).max(1e-12);
     sims += 2;
+    let all = Change::candidates(reference);
     for round in 1..=cfg.accept.max_effects {
-        let pool: Vec<Effect> = Effect::ALL
-            .into_iter()
-            .filter(|e| e.is_missing(reference) && !accepted.iter().any(|(a, _)| a == e))
-            .collect();
+        let pool: Vec<Change> =
+            all.iter().copied().filter(|c| !accepted.iter().any(|a| a.change.effect == c.effect)).collect();
         if pool.is_empty() {
             break;
         }
         // Screening: one damped Gauss–Newton step for each candidate, the accepted ones held.
-        let mut screened: Vec<(Effect, FitResult)> = Vec::new();
-        for (i, &e) in pool.iter().enumerate() {
-            progress(&format!("round {round}: screening {} ({}/{})", e.name(), i + 1, pool.len()));
-            let specs = e.specs(&cfg.library);
+        let mut screened: Vec<(Change, Vec<f64>, Stats)> = Vec::new();
+        for (i, &c) in pool.iter().enumerate() {
+            progress(&format!("round {round}: screening {} ({}/{})", c.label(), i + 1, pool.len()));
+            let specs = c.specs(&cfg.library, reference);
             let acc = accepted.clone();
             let build = move |p: &[f64]| {
                 let mut m = build_model(reference, &acc);
-                e.apply(p, &mut m);
+                c.apply(p, &mut m);
                 m
             };
+            let mut theta0: Vec<f64> = specs.iter().map(|s| s.3).collect();
             let problem = Problem {
                 data: train,
                 build: &build,
@@ -154,37 +280,42 @@ pub fn search(
                 upper: specs.iter().map(|s| s.1).collect(),
                 scale: specs.iter().map(|s| s.2).collect(),
             };
-            let mut theta0: Vec<f64> = specs.iter().map(|s| s.3).collect();
-            let grid = e.grid_starts(&cfg.library);
-            if !grid.is_empty() {
-                let mut best = f64::INFINITY;
-                for g in grid {
-                    let c = problem.stats(&g).map_err(|e| anyhow!("fit: {e}"))?.cost();
-                    sims += 1;
-                    if c < best {
-                        best = c;
-                        theta0 = g;
-                    }
+            if specs.is_empty() {
+                let s = problem.stats(&[]).map_err(|e| anyhow!("fit: {e}"))?;
+                sims += 1;
+                screened.push((c, vec![], s));
+                continue;
+            }
+            let mut best = f64::INFINITY;
+            for g in c.grid_starts(&cfg.library) {
+                let cost = problem.stats(&g).map_err(|e| anyhow!("fit: {e}"))?.cost();
+                sims += 1;
+                if cost < best {
+                    best = cost;
+                    theta0 = g;
                 }
             }
             let r = problem.fit(&theta0, &cfg.fit, 1).map_err(|e| anyhow!("fit: {e}"))?;
             sims += r.simulations;
-            screened.push((e, r));
+            screened.push((c, r.params, r.stats));
         }
-        screened.sort_by(|a, b| a.1.stats.cost().total_cmp(&b.1.stats.cost()));
-        let mut best: Option<Best> = None;
+        screened.sort_by(|a, b| a.2.cost().total_cmp(&b.2.cost()));
+        // (index into round_scores, held-out improvement, fitted)
+        let mut passing: Vec<(usize, f64, Fitted)> = Vec::new();
         let mut round_scores = Vec::new();
-        for (rank, (e, sr)) in screened.iter().enumerate() {
-            let screened_imp = improvement(train_now.cost(), sr.stats.cost());
+        for (rank, (c, p, s)) in screened.iter().enumerate() {
             let mut score = CandidateScore {
                 round,
-                effect: e.name().to_string(),
-                screened_training_improvement: screened_imp,
+                effect: c.effect.name().to_string(),
+                change: c.kind,
+                label: c.label(),
+                screened_training_improvement: improvement(train_now.cost(), s.cost()),
                 fitted: false,
                 training_improvement: None,
                 holdout_improvement: None,
                 holdout_each: Vec::new(),
-                parameters: named(*e, &sr.params),
+                parameters: named(*c, p),
+                held: Vec::new(),
                 plausible: true,
                 accepted: false,
                 verdict: String::new(),
@@ -194,59 +325,63 @@ pub fn search(
                 round_scores.push(score);
                 continue;
             }
-            progress(&format!("round {round}: fitting {}", e.name()));
-            // Joint fit: the accepted effects' parameters and this one's.
-            let mut lower = Vec::new();
-            let mut upper = Vec::new();
-            let mut scale = Vec::new();
-            let mut theta0 = Vec::new();
-            let mut layout = Vec::new();
-            for (a, p) in accepted.iter().chain(std::iter::once(&(*e, sr.params.clone()))) {
-                for s in a.specs(&cfg.library) {
-                    lower.push(s.0);
-                    upper.push(s.1);
-                    scale.push(s.2);
+            progress(&format!("round {round}: fitting {}", c.label()));
+            let mine = Applied { change: *c, params: p.clone(), held: vec![false; p.len()] };
+            let mut blocks = accepted.clone();
+            blocks.push(mine);
+            let mut why = Vec::new();
+            let mut fitted: Option<Fitted> = None;
+            // At most twice: a fit, then (if some parameters are not significant) a fit with them
+            // held at their null value.
+            for attempt in 0..2 {
+                let joint = Joint::new(reference, blocks.clone(), cfg);
+                let (fb, iv, fr) = joint.fit(train, cfg, cfg.fit.max_iterations)?;
+                sims += fr.simulations;
+                let own = fb.len() - 1;
+                let (weak, tested) = insignificant(&fb[own], &iv[own], reference);
+                let model = prep(&build_model(reference, &fb))?;
+                let hold = holdout.stats_per_log(&model);
+                sims += 1;
+                let f = Fitted { blocks: fb, intervals: iv, train: fr.stats, hold };
+                if tested > 0 && weak.len() == tested {
+                    let what = if c.kind == Kind::MisSet { "the model's value" } else { "zero" };
+                    why.push(format!("every parameter's 95 % interval holds {what}: indistinguishable from it"));
+                    fitted = Some(f);
+                    break;
                 }
-                theta0.extend_from_slice(p);
-                layout.push((*a, p.len()));
+                if weak.is_empty() || attempt == 1 {
+                    if !weak.is_empty() {
+                        why.push("parameters still not significant after holding the weak ones".into());
+                    }
+                    fitted = Some(f);
+                    break;
+                }
+                let nulls = c.null_values(reference);
+                let last = blocks.len() - 1;
+                blocks[last] = f.blocks[own].clone();
+                for i in weak {
+                    blocks[last].held[i] = true;
+                    blocks[last].params[i] = nulls[i].unwrap_or(blocks[last].params[i]);
+                }
             }
-            let lay = layout.clone();
-            let split = move |theta: &[f64]| -> Vec<(Effect, Vec<f64>)> {
-                let mut at = 0;
-                lay.iter()
-                    .map(|(a, n)| {
-                        let v = theta[at..at + n].to_vec();
-                        at += n;
-                        (*a, v)
-                    })
-                    .collect()
-            };
-            let split2 = split.clone();
-            let build = move |theta: &[f64]| build_model(reference, &split2(theta));
-            let problem = Problem { data: train, build: &build, lower, upper, scale };
-            let fr = problem.fit(&theta0, &cfg.fit, cfg.fit.max_iterations).map_err(|e| anyhow!("fit: {e}"))?;
-            sims += fr.simulations;
-            let effects = split(&fr.params);
-            let model = prep(&build_model(reference, &effects))?;
-            let hold = holdout.stats_per_log(&model);
-            sims += 1;
+            let Some(f) = fitted else { continue };
+            let own = &f.blocks[f.blocks.len() - 1];
             let each: Vec<f64> =
-                hold.iter().zip(&hold_now).map(|(a, b)| improvement(b.normalised(), a.normalised())).collect();
-            let total = improvement(hold_total(&hold_now).normalised(), hold_total(&hold).normalised());
-            let own = &effects[effects.len() - 1].1;
+                f.hold.iter().zip(&hold_now).map(|(a, b)| improvement(b.normalised(), a.normalised())).collect();
+            let total = improvement(hold_total(&hold_now).normalised(), hold_total(&f.hold).normalised());
             score.fitted = true;
-            score.training_improvement = Some(improvement(train_now.cost(), fr.stats.cost()));
+            score.training_improvement = Some(improvement(train_now.cost(), f.train.cost()));
             score.holdout_improvement = Some(total);
             score.holdout_each = each.clone();
-            score.parameters = named(*e, own);
-            let mut why = Vec::new();
+            score.parameters = named(*c, &own.params);
+            score.held = held_names(own);
             if total < cfg.accept.min_holdout_improvement {
                 why.push(format!(
                     "held-out improvement {total:.5} below the null-run threshold {}",
                     cfg.accept.min_holdout_improvement
                 ));
             }
-            // A recording the effect does not touch at all (no thruster firing for thrust_error)
+            // A recording the change does not touch at all (no thruster firing for thrust_error)
             // neither counts for nor against it; every other one it must help.
             let inactive = |v: f64| v.abs() < 1e-12;
             if let Some((i, v)) =
@@ -257,58 +392,80 @@ pub fn search(
             if each.iter().all(|v| inactive(*v)) {
                 why.push("changes nothing on the held-out recordings".into());
             }
-            for (a, p) in &effects {
-                if let Some(p) = pinned(*a, p, cfg) {
+            let specs = Joint::new(reference, f.blocks.clone(), cfg).specs;
+            for (a, specs) in f.blocks.iter().zip(&specs) {
+                if let Some(p) = pinned(a, specs, cfg) {
                     score.plausible = false;
-                    why.push(format!("implausible: {} {p}", a.name()));
+                    why.push(format!("implausible: {} {p}", a.change.label()));
                 }
             }
             score.verdict = why.join("; ");
-            if why.is_empty() && best.as_ref().is_none_or(|b| total > b.total) {
-                best = Some(Best {
-                    total,
-                    effects,
-                    train_stats: fr.stats.clone(),
-                    hold,
-                    fit: fr,
-                    index: round_scores.len(),
-                });
+            if why.is_empty() {
+                passing.push((round_scores.len(), total, f));
             }
             round_scores.push(score);
         }
-        let Some(Best { total, effects, train_stats, hold, fit: fr, index: idx }) = best else {
+        passing.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let Some((idx, total, f)) = passing.first().map(|(i, t, f)| (*i, *t, f)) else {
             candidates.extend(round_scores);
             break;
         };
+        let alternatives: Vec<Alternative> = passing[1..]
+            .iter()
+            .filter(|(_, t, _)| *t >= cfg.accept.near_tie_fraction * total)
+            .map(|(i, t, _)| Alternative {
+                change: round_scores[*i].label.clone(),
+                holdout_improvement: *t,
+                parameters: round_scores[*i].parameters.clone(),
+            })
+            .collect();
         round_scores[idx].accepted = true;
         round_scores[idx].verdict = "accepted".into();
-        let (e, p) = effects[effects.len() - 1].clone();
-        let hold_sum = hold_total(&hold);
-        let closed = (holdout_stats.last().map(|s| s.normalised()).unwrap_or(0.0) - hold_sum.normalised()) / gap0;
-        // Intervals of the accepted effect's own parameters (last in the joint vector).
-        let off = fr.params.len() - p.len();
+        let hold_sum = hold_total(&f.hold);
         report.push(AcceptedEffect {
-            effect: e.name().to_string(),
-            description: e.describe().to_string(),
-            parameters: named(e, &p),
-            interval: e.param_names().into_iter().zip(fr.interval[off..].iter().copied()).collect(),
-            holdout_gap_closed: closed.clamp(0.0, 1.0),
+            effect: String::new(),
+            change: Kind::Missing,
+            label: String::new(),
+            description: String::new(),
+            advice: String::new(),
+            parameters: BTreeMap::new(),
+            reference_parameters: BTreeMap::new(),
+            interval: BTreeMap::new(),
+            held: Vec::new(),
+            holdout_gap_closed: None,
             holdout_improvement: total,
-            training_improvement: improvement(train_now.cost(), train_stats.cost()),
+            training_improvement: improvement(train_now.cost(), f.train.cost()),
             round,
+            alternatives,
         });
-        // Earlier effects were refitted jointly: update their reported parameters and intervals.
-        let mut at = 0;
-        for (r, (a, pa)) in report.iter_mut().zip(&effects) {
-            r.parameters = named(*a, pa);
-            r.interval = a.param_names().into_iter().zip(fr.interval[at..at + pa.len()].iter().copied()).collect();
-            at += pa.len();
+        // Earlier changes were refitted jointly: every entry's parameters and intervals anew.
+        for (r, (a, iv)) in report.iter_mut().zip(f.blocks.iter().zip(&f.intervals)) {
+            describe(r, a, iv, reference);
         }
-        accepted = effects;
-        train_now = train_stats;
-        hold_now = hold;
+        accepted = f.blocks.clone();
+        train_now = f.train.clone();
+        hold_now = f.hold.clone();
         holdout_stats.push(hold_sum);
         candidates.extend(round_scores);
     }
     Ok(SearchResult { accepted, report, candidates, holdout_stats, simulations: sims })
+}
+
+fn held_names(a: &Applied) -> Vec<String> {
+    a.change.param_names().into_iter().zip(&a.held).filter(|(_, h)| **h).map(|(n, _)| n).collect()
+}
+
+/// Fills an accepted entry's names, parameters, intervals and advice from its fitted change.
+fn describe(r: &mut AcceptedEffect, a: &Applied, interval: &[[f64; 2]], reference: &ModelSpec) {
+    let c = a.change;
+    r.effect = c.effect.name().to_string();
+    r.change = c.kind;
+    r.label = c.label();
+    r.description = c.effect.describe().to_string();
+    r.advice = c.advice(&a.params, interval, &a.held, reference);
+    r.parameters = named(c, &a.params);
+    r.reference_parameters =
+        if c.kind == Kind::MisSet { named(c, &c.effect.current(reference)) } else { BTreeMap::new() };
+    r.interval = c.param_names().into_iter().zip(interval.iter().copied()).collect();
+    r.held = held_names(a);
 }

@@ -29,6 +29,10 @@ pub struct Effects {
     pub viscous_friction: bool,
     /// Stribeck friction bump near zero speed (not in the paper; default magnitude 0).
     pub stribeck_friction: bool,
+    /// Friction hump away from rest (not in the paper; default magnitude 0). Absent from an
+    /// `[effects]` table = on, as every other effect of the simulated rig.
+    #[serde(default = "on")]
+    pub friction_hump: bool,
     /// Braking torque of the PWM amplifier when command and speed have opposite signs.
     pub braking_torque: bool,
     /// Wheel speed limit (4000 rpm) enforced by the amplifier.
@@ -60,6 +64,7 @@ impl Effects {
         coulomb_friction: true,
         viscous_friction: true,
         stribeck_friction: true,
+        friction_hump: true,
         braking_torque: true,
         wheel_speed_limit: true,
         thruster_blowdown: true,
@@ -80,6 +85,7 @@ impl Effects {
         coulomb_friction: false,
         viscous_friction: false,
         stribeck_friction: false,
+        friction_hump: false,
         braking_torque: false,
         wheel_speed_limit: false,
         thruster_blowdown: false,
@@ -89,6 +95,10 @@ impl Effects {
         sensor_errors: false,
         quantisation: false,
     };
+}
+
+fn on() -> bool {
+    true
 }
 
 impl Default for Effects {

@@ -130,6 +130,10 @@ impl Plant {
     pub fn gimbal_servo(&self) -> &GimbalServo {
         &self.servo
     }
+    /// The effects this plant includes.
+    pub fn effects(&self) -> &Effects {
+        &self.effects
+    }
     pub fn control_period_s(&self) -> f64 {
         self.config.integrator.control_period_s
     }
