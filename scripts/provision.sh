@@ -18,14 +18,16 @@ provision_wasm_tools() {
   fi
 }
 
-# Debian packages the tests need: Mesa's lavapipe (software Vulkan for the wgpu tests) and
-# Chromium (the browser test). Installed with apt-get as root or with passwordless sudo; otherwise
+# Debian packages the tests need: Mesa's lavapipe (software Vulkan for the wgpu tests), Chromium
+# (the browser test), npm, and Python's venv (the independent-physics test makes a venv for
+# Basilisk, scripts/independent-recordings.sh). Installed with apt-get as root or with passwordless sudo; otherwise
 # stops at once with the one command to run.
 provision_test_packages() {
   local missing=()
   compgen -G "/usr/share/vulkan/icd.d/lvp_icd*.json" >/dev/null || missing+=(mesa-vulkan-drivers)
   command -v chromium >/dev/null 2>&1 || missing+=(chromium)
   command -v npm >/dev/null 2>&1 || missing+=(npm)
+  python3 -c "import venv, ensurepip" >/dev/null 2>&1 || missing+=(python3-venv)
   [ ${#missing[@]} -eq 0 ] && return 0
   local sudo=""
   if [ "$(id -u)" -ne 0 ]; then

@@ -27,16 +27,21 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
     for w in &cases {
         let r = run_case(w, 3, &bench, &cfg, train_s, hold_s, None).expect("gap-bench case");
         println!(
-            "{:<32} found {:?}, parameter error {:?}, held-out gap closed {:.3} (reference {:.4}, augmented {:.4}, true {:.4}), {:.1} s",
+            "{:<32} found {:?}, per-parameter errors {:?}, held-out gap closed {:.3} vs true, {:.3} vs floor (reference {:.4}, augmented {:.4}, true {:.4}, floor {:.4}), {:.1} s",
             r.withheld,
             r.found,
-            r.parameter_error,
+            r.parameter_errors,
             r.holdout_gap_closed,
+            r.holdout_gap_closed_vs_floor,
             r.reference_cost,
             r.augmented_cost,
             r.true_cost,
+            r.achievable_floor,
             r.diagnose_s
         );
+        if !r.insignificant.is_empty() {
+            failures.push(format!("{}: accepted with an interval holding its null {:?}", r.withheld, r.insignificant));
+        }
         match w {
             Withheld::Null => {
                 if !r.found.is_empty() {
@@ -49,6 +54,16 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
                 }
                 if r.parameter_error.get(e.name()).is_none_or(|v| *v > 0.10) {
                     failures.push(format!("{}: parameter error {:?} (10 % allowed)", e.name(), r.parameter_error));
+                }
+                // The tool's own share, against its achievable floor: a complete explanation reads 90 % or more.
+                if r.holdout_gap_closed_vs_floor.is_nan() || r.holdout_gap_closed_vs_floor < 0.9 {
+                    failures.push(format!(
+                        "{}: gap closed against the achievable floor {:.3} (0.9 needed; floor {:.4}, true {:.4})",
+                        e.name(),
+                        r.holdout_gap_closed_vs_floor,
+                        r.achievable_floor,
+                        r.true_cost
+                    ));
                 }
                 if r.holdout_gap_closed.is_nan() || r.holdout_gap_closed < 0.8 {
                     failures.push(format!(

@@ -75,7 +75,7 @@ CASES = {
     },
 }
 
-QUICK_CASES = ["null", "inertia_error"]
+QUICK_CASES = ["null", "coulomb_friction", "inertia_error"]
 
 # --------------------------------------------------------------------------------------------
 # Attitude helpers. Quaternions scalar first, Euler parameters of [BN] (inertial -> body), the

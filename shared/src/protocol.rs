@@ -165,7 +165,8 @@ pub struct ReportEntry {
     pub name: String,
     /// Where the page is, relative to the server (`/reports/NAME/index.html`).
     pub url: String,
-    /// The effects the diagnosis accepted, in order (library names).
+    /// The changes the diagnosis accepted, in order (library names; `effect:mis_set`,
+    /// `effect:over_modelled` for a re-fitted or removed one).
     pub accepted: Vec<String>,
 }
 

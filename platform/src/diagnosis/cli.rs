@@ -222,7 +222,10 @@ pub fn gap_bench(a: GapBenchArgs) -> Result<()> {
         "withheld" => {}
         "nominal" => {
             for c in &bench.nominal {
-                if a.effects.as_ref().is_some_and(|l| !l.split(',').any(|n| c.change.starts_with(n.trim()))) {
+                if a.effects
+                    .as_ref()
+                    .is_some_and(|l| !l.split(',').any(|n| c.change.starts_with(n.trim()) || c.name == n.trim()))
+                {
                     continue;
                 }
                 let sc = Scenario::nominal(Some(c))?;

@@ -171,7 +171,8 @@ impl<'a> Dataset<'a> {
     /// result is scored with the same windowing, start-state estimation and σ as the recordings.
     /// What remains is what a perfect model of this family scores here: start-state errors and
     /// noise. Mean over `draws` shifts.
-    pub fn bootstrap_floor(&self, p: &Prepared, draws: usize) -> Stats {
+    /// Returns the floor's statistics and the standard error of a recording's cost about it.
+    pub fn bootstrap_floor(&self, p: &Prepared, draws: usize) -> (Stats, f64) {
         let back = (MAX_DELAY_S / self.logs.first().map(|l| l.dt_s).unwrap_or(1.0)).ceil() as usize + 2;
         let pre = self.half.max(back);
         // The truth of each synthetic segment: `p` from an estimated state `pre` ticks before the
@@ -245,6 +246,7 @@ impl<'a> Dataset<'a> {
             })
             .collect();
         let mut total = Stats::default();
+        let mut per_window: Vec<Vec<f64>> = vec![Vec::new(); shifted.len()];
         for d in 0..draws.max(1) {
             let segments: Vec<Log> = shifted
                 .iter()
@@ -294,11 +296,31 @@ impl<'a> Dataset<'a> {
                     ds.stats(p)
                 })
                 .collect();
+            for (i, st) in stats.iter().enumerate() {
+                per_window[i].push(st.normalised());
+            }
             total = stats.into_iter().fold(total, Stats::merge);
         }
         // The mean over draws: sums divided back to one draw's size.
         let k = draws.max(1) as f64;
-        Stats { sum_sq: total.sum_sq.map(|v| v / k), samples: total.samples / draws.max(1) }
+        let floor = Stats { sum_sq: total.sum_sq.map(|v| v / k), samples: total.samples / draws.max(1) };
+        // How far one recording's cost scatters about that mean, from the noise alone: per window
+        // the variance of its cost between the draws (the same window, different noise), summed
+        // over the independent windows. (The windows' spread itself is not noise: a window with
+        // thruster pulses always scores higher.) One draw: no estimate (0).
+        let n = per_window.len().max(1) as f64;
+        let var: f64 = per_window
+            .iter()
+            .map(|c| {
+                let k = c.len() as f64;
+                if k < 2.0 {
+                    return 0.0;
+                }
+                let m = c.iter().sum::<f64>() / k;
+                c.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1.0)
+            })
+            .sum();
+        (floor, var.sqrt() / n)
     }
 
     pub fn samples(&self) -> usize {

@@ -3,7 +3,7 @@
 //! asymmetry between directions), not as whatever effect happens to fit it best.
 //!
 //! In each re-simulated window the wheel-speed residual `e = Ω_measured − Ω_model` is cut into
-//! segments of `segment_s`; the least-squares slope of `e` over a segment, times the wheel's spin
+//! segments of `segment_s` (1 s: the tachometer's noise, Table 1, gives 3.6 mN m per segment); the least-squares slope of `e` over a segment, times the wheel's spin
 //! inertia `I_ws` (Eq. 1's wheel term: `I_ws Ω̇ = τ` about the spin axis), is the torque the model
 //! misses there. Segments are binned by the mean measured speed; each bin gives the mean and a
 //! 95 % interval (1.96 standard errors over its segments).

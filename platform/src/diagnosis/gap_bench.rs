@@ -50,6 +50,8 @@ pub struct GapBenchConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NominalCase {
+    /// The case's name in tables and file names.
+    pub name: String,
     /// A change label: `effect` (added), `effect:mis_set`, `effect:over_modelled`.
     pub change: String,
     /// Its parameters (the library's order, SI; none for over_modelled).
@@ -288,7 +290,7 @@ impl Scenario {
         let mut truth = reference.clone();
         change.apply(&case.values, &mut truth);
         Ok(Scenario {
-            label: format!("nominal:{}", change.label()),
+            label: format!("nominal:{}", case.name),
             rig: truth.to_rig(),
             reference,
             truth,
@@ -302,6 +304,8 @@ impl Scenario {
 pub struct RunResult {
     pub withheld: String,
     pub seed: u64,
+    /// The changes it should find (labels).
+    pub expected: Vec<String>,
     /// Accepted changes (labels), in order.
     pub found: Vec<String>,
     /// The first accepted change is the expected one (single changes).
@@ -422,6 +426,7 @@ pub fn score_recordings(
     Ok(RunResult {
         withheld: sc.label.clone(),
         seed,
+        expected: sc.expected.iter().map(|(c, _)| c.label()).collect(),
         found,
         top1_hit,
         all_found,
@@ -473,7 +478,7 @@ pub fn summarise(label: &str, runs: &[RunResult]) -> EffectRow {
     EffectRow {
         effect: label.to_string(),
         runs: mine.len(),
-        top1_hit_rate: mine.iter().filter(|r| r.top1_hit || (label.contains('+') && r.all_found)).count() as f64 / n,
+        top1_hit_rate: mine.iter().filter(|r| r.top1_hit || (r.expected.len() > 1 && r.all_found)).count() as f64 / n,
         median_parameter_error: median(errs.clone()),
         parameters_within_10_percent: errs.iter().filter(|e| **e <= 0.10).count() as f64 / errs.len().max(1) as f64,
         median_holdout_gap_closed: median(mine.iter().map(|r| r.holdout_gap_closed).collect()),

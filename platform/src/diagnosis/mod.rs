@@ -63,9 +63,15 @@ pub struct HowFar {
     /// What the corrected model scores on data simulated from itself around the same windows with
     /// the measured noise (parametric bootstrap): start-state errors and noise, no model error.
     pub achievable_floor: f64,
+    /// Standard error of a held-out cost about the floor from the noise alone (the spread between
+    /// the bootstrap's draws, window by window): a cost within ~2 of these of the floor cannot be
+    /// told from it.
+    pub achievable_floor_se: f64,
     /// (reference − corrected) / (reference − achievable floor); `None` when the reference has no
     /// gap above that floor.
     pub gap_closed: Option<f64>,
+    /// The share with the floor at ± 2 standard errors.
+    pub gap_closed_interval: Option<[f64; 2]>,
     pub note: String,
 }
 
@@ -166,9 +172,9 @@ pub fn diagnose(
         where_table::where_table("augmented", &aug_p, &hold_ds, &flags),
     ];
     progress("achievable floor (bootstrap)");
-    let floor = hold_ds.bootstrap_floor(&aug_p, cfg.floor.draws);
+    let (floor, floor_se) = hold_ds.bootstrap_floor(&aug_p, cfg.floor.draws);
     let hs = &found.holdout_stats;
-    let how_far = how_far(hs, &floor, cfg);
+    let how_far = how_far(hs, &floor, floor_se, cfg);
     let mut accepted = found.report;
     let gap = how_far.reference_cost - how_far.achievable_floor.min(how_far.corrected_cost);
     for (i, a) in accepted.iter_mut().enumerate() {
@@ -237,28 +243,44 @@ pub fn diagnose(
 }
 
 /// The reference's and the corrected model's held-out costs against the floors.
-fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, cfg: &DiagnosisConfig) -> HowFar {
+fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, se: f64, cfg: &DiagnosisConfig) -> HowFar {
     let reference_cost = hs[0].normalised();
     let corrected_cost = hs.last().map(|s| s.normalised()).unwrap_or(reference_cost);
     let achievable_floor = floor.normalised();
-    let has_gap = reference_cost - achievable_floor > cfg.floor.min_gap_above_floor * achievable_floor;
-    // The floor is an estimate (within ~0.005 of the true model's cost on the gap-bench): a
-    // corrected model below it has closed the whole gap, not more than all of it.
-    let gap = reference_cost - achievable_floor.min(corrected_cost);
-    let gap_closed = has_gap.then(|| (reference_cost - corrected_cost) / gap);
-    let note = match gap_closed {
-        Some(g) => format!(
+    // Within 2 standard errors of the floor (or the configured fraction), the reference has no gap.
+    let has_gap = reference_cost - achievable_floor > (cfg.floor.min_gap_above_floor * achievable_floor).max(2.0 * se);
+    // The floor is an estimate: a corrected model below it has closed the whole gap, not more.
+    let share = |fl: f64| {
+        let gap = reference_cost - fl.min(corrected_cost);
+        if gap > 0.0 { ((reference_cost - corrected_cost) / gap).clamp(0.0, 1.0) } else { 1.0 }
+    };
+    let gap_closed = has_gap.then(|| share(achievable_floor));
+    let gap_closed_interval = has_gap.then(|| [share(achievable_floor - 2.0 * se), share(achievable_floor + 2.0 * se)]);
+    let note = match (gap_closed, gap_closed_interval) {
+        (Some(g), Some([lo, hi])) => format!(
             "held-out mean r²: reference {reference_cost:.4}, corrected {corrected_cost:.4}, achievable floor \
-             {achievable_floor:.4} (noise alone 1): {:.1} % of the gap above the achievable floor closed{}",
+             {achievable_floor:.4} ± {se:.4} (noise alone 1): {:.1} % of the gap above the achievable floor closed \
+             ({:.0}–{:.0} % with the floor ± 2 standard errors){}",
             100.0 * g,
-            if corrected_cost <= achievable_floor { " (the corrected model reaches the floor)" } else { "" }
+            100.0 * lo,
+            100.0 * hi,
+            if corrected_cost <= achievable_floor + 2.0 * se { "; the corrected model is at the floor" } else { "" }
         ),
-        None => format!(
+        _ => format!(
             "the reference model has no held-out gap above the achievable floor (reference {reference_cost:.4}, \
-             floor {achievable_floor:.4}, noise alone 1): nothing to close, no share is given"
+             floor {achievable_floor:.4} ± {se:.4}, noise alone 1): nothing to close, no share is given"
         ),
     };
-    HowFar { reference_cost, corrected_cost, noise_floor: 1.0, achievable_floor, gap_closed, note }
+    HowFar {
+        reference_cost,
+        corrected_cost,
+        noise_floor: 1.0,
+        achievable_floor,
+        achievable_floor_se: se,
+        gap_closed,
+        gap_closed_interval,
+        note,
+    }
 }
 
 /// Warnings when the recordings are too short or never visit the regime an effect shows in.

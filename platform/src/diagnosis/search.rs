@@ -421,6 +421,10 @@ pub fn search(
             .collect();
         round_scores[idx].accepted = true;
         round_scores[idx].verdict = "accepted".into();
+        let winner = round_scores[idx].label.clone();
+        for (i, t, _) in &passing[1..] {
+            round_scores[*i].verdict = format!("passed, but {winner} explained more ({t:.5} against {total:.5})");
+        }
         let hold_sum = hold_total(&f.hold);
         report.push(AcceptedEffect {
             effect: String::new(),

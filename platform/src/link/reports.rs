@@ -28,7 +28,12 @@ pub fn list(dir: &Path) -> Result<Vec<ReportEntry>, String> {
             .and_then(|v| {
                 v.get("accepted")?
                     .as_array()
-                    .map(|a| a.iter().filter_map(|x| x.get("effect")?.as_str().map(str::to_string)).collect::<Vec<_>>())
+                    // The change's label (`dead_zone:over_modelled`); reports from before changes had kinds: the effect.
+                    .map(|a| {
+                        a.iter()
+                            .filter_map(|x| x.get("label").or_else(|| x.get("effect"))?.as_str().map(str::to_string))
+                            .collect::<Vec<_>>()
+                    })
             })
             .unwrap_or_default();
         out.push(ReportEntry { url: format!("/reports/{name}/index.html"), name, accepted });
