@@ -26,19 +26,7 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
     ];
     for w in &cases {
         let r = run_case(w, 3, &bench, &cfg, train_s, hold_s, None).expect("gap-bench case");
-        println!(
-            "{:<32} found {:?}, per-parameter errors {:?}, held-out gap closed {:.3} vs true, {:.3} vs floor (reference {:.4}, augmented {:.4}, true {:.4}, floor {:.4}), {:.1} s",
-            r.withheld,
-            r.found,
-            r.parameter_errors,
-            r.holdout_gap_closed,
-            r.holdout_gap_closed_vs_floor,
-            r.reference_cost,
-            r.augmented_cost,
-            r.true_cost,
-            r.achievable_floor,
-            r.diagnose_s
-        );
+        println!("{}", r.summary());
         if !r.insignificant.is_empty() {
             failures.push(format!("{}: accepted with an interval holding its null {:?}", r.withheld, r.insignificant));
         }

@@ -33,19 +33,7 @@ fn nominal_reference_is_re_fitted_and_pared_back() {
         let sc = Scenario::nominal(c.as_ref()).expect("scenario");
         let r = run_scenario(&sc, 7, &bench, &cfg, bench.train_duration_s, bench.holdout_duration_s, None)
             .expect("gap-bench case");
-        println!(
-            "{:<36} found {:?}, per-parameter errors {:?}, closed vs true {:.3}, vs floor {:.3} (ref {:.4}, aug {:.4}, true {:.4}, floor {:.4}), {:.1} s",
-            r.withheld,
-            r.found,
-            r.parameter_errors,
-            r.holdout_gap_closed,
-            r.holdout_gap_closed_vs_floor,
-            r.reference_cost,
-            r.augmented_cost,
-            r.true_cost,
-            r.achievable_floor,
-            r.diagnose_s
-        );
+        println!("{}", r.summary());
         if !r.insignificant.is_empty() {
             failures.push(format!("{}: accepted with an interval holding its null: {:?}", r.withheld, r.insignificant));
         }

@@ -19,18 +19,7 @@ fn basilisk_recordings_are_diagnosed_right() {
     let mut failures = Vec::new();
     for c in &cases {
         let r = run_case(&dir, c, &reference, &cfg, None).expect("diagnose");
-        println!(
-            "{:<32} found {:?}, per-parameter errors {:?}, closed vs true {:.3}, vs floor {:.3} (ref {:.4}, aug {:.4}, true {:.4}, floor {:.4})",
-            r.withheld,
-            r.found,
-            r.parameter_errors,
-            r.holdout_gap_closed,
-            r.holdout_gap_closed_vs_floor,
-            r.reference_cost,
-            r.augmented_cost,
-            r.true_cost,
-            r.achievable_floor
-        );
+        println!("{}", r.summary());
         if !r.insignificant.is_empty() {
             failures.push(format!("{}: insignificant {:?}", c.name, r.insignificant));
         }

@@ -285,15 +285,7 @@ fn run_cases(
     for (sc, s) in cases {
         bar.set_message(format!("{} seed {s}", sc.label));
         let r = gap_bench::run_scenario(sc, *s, bench, cfg, train_s, holdout_s, a.dump.as_deref())?;
-        let line = format!(
-            "{:<40} seed {:>3}: found [{}] param err {:?} gap closed {:.2} ({:.1} s)",
-            r.withheld,
-            r.seed,
-            r.found.join(", "),
-            r.parameter_error.values().map(|v| format!("{:.1}%", 100.0 * v)).collect::<Vec<_>>(),
-            r.holdout_gap_closed,
-            r.diagnose_s
-        );
+        let line = r.summary();
         // A hidden bar (output not a terminal) prints nothing: print the line then.
         if bar.is_hidden() {
             println!("{line}");

@@ -91,6 +91,7 @@ pub struct SanityConfig {
 #[serde(deny_unknown_fields)]
 pub struct FloorConfig {
     pub draws: usize,
+    pub systematic_uncertainty: f64,
     pub min_gap_above_floor: f64,
 }
 
@@ -290,6 +291,7 @@ impl DiagnosisConfig {
             bail!("floor.draws must be at least 1");
         }
         pos("floor.min_gap_above_floor", self.floor.min_gap_above_floor)?;
+        pos("floor.systematic_uncertainty", self.floor.systematic_uncertainty)?;
         if !(0.0..1.0).contains(&self.evidence.min_regime_fraction) {
             bail!("evidence.min_regime_fraction must be in [0, 1), got {}", self.evidence.min_regime_fraction);
         }

@@ -34,7 +34,7 @@ fn q_of(log: &Log, k: usize) -> Quaternion<f64> {
 }
 
 /// The DMU attitude averaged over ±`h` samples around `k` (its 0.1° noise averaged down).
-fn q_avg(log: &Log, k: usize, h: usize) -> UnitQuaternion<f64> {
+pub(super) fn q_avg(log: &Log, k: usize, h: usize) -> UnitQuaternion<f64> {
     let q0 = q_of(log, k);
     let (a, b) = (k.saturating_sub(h), (k + h).min(log.len() - 1));
     let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
@@ -42,7 +42,7 @@ fn q_avg(log: &Log, k: usize, h: usize) -> UnitQuaternion<f64> {
         let q = q_of(log, i);
         sum += if q.dot(&q0) < 0.0 { -q } else { q };
     }
-    UnitQuaternion::from_quaternion(sum)
+    if sum.norm() > 0.0 { UnitQuaternion::from_quaternion(sum) } else { UnitQuaternion::identity() }
 }
 
 /// Gyro against the DMU attitude, per axis.

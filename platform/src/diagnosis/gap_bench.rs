@@ -331,6 +331,27 @@ pub struct RunResult {
     pub diagnose_s: f64,
 }
 
+impl RunResult {
+    /// One line: what was found, the per-parameter errors, the shares and costs, the time.
+    pub fn summary(&self) -> String {
+        format!(
+            "{:<36} seed {:>6}: found [{}], per-parameter errors {:?}, closed {:.3} vs true / {:.3} vs floor \
+             (reference {:.4}, corrected {:.4}, true {:.4}, floor {:.4}), {:.1} s",
+            self.withheld,
+            self.seed,
+            self.found.join(", "),
+            self.parameter_errors,
+            self.holdout_gap_closed,
+            self.holdout_gap_closed_vs_floor,
+            self.reference_cost,
+            self.augmented_cost,
+            self.true_cost,
+            self.achievable_floor,
+            self.diagnose_s
+        )
+    }
+}
+
 /// Runs one case of the withheld tier: records, diagnoses, scores against the truth.
 pub fn run_case(
     withheld: &Withheld,

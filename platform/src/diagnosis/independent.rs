@@ -127,16 +127,7 @@ pub fn bench(a: &GapBenchArgs, cfg: &DiagnosisConfig) -> Result<()> {
     let mut labels = Vec::new();
     for c in &cases {
         let r = run_case(&dir, c, &reference, cfg, a.dump.as_deref())?;
-        println!(
-            "{:<40} seed {:>3}: found [{}] param err {:?} gap closed {:.2}, vs floor {:.2} ({:.1} s)",
-            r.withheld,
-            r.seed,
-            r.found.join(", "),
-            r.parameter_error.values().map(|v| format!("{:.1}%", 100.0 * v)).collect::<Vec<_>>(),
-            r.holdout_gap_closed,
-            r.holdout_gap_closed_vs_floor,
-            r.diagnose_s
-        );
+        println!("{}", r.summary());
         labels.push((r.withheld.clone(), c.withheld.is_empty()));
         runs.push(r);
     }

@@ -263,20 +263,12 @@ impl Effect {
 
     /// The `[effects]` switch of the rig configuration that turns it on or off.
     pub fn switch(self) -> Option<&'static str> {
-        Some(match self {
-            Effect::CoulombFriction => "coulomb_friction",
-            Effect::ViscousFriction => "viscous_friction",
-            Effect::StribeckFriction => "stribeck_friction",
-            Effect::FrictionHump => "friction_hump",
-            Effect::BrakingTorque => "braking_torque",
-            Effect::DeadZone => "dead_zone",
-            Effect::GimbalLag => "gimbal_lag",
-            Effect::CmOffset => "cm_offset",
-            Effect::TimeDelay => "time_delay",
-            Effect::AeroDrag => "aero_drag",
-            Effect::GyroBias | Effect::GyroScale | Effect::Misalignment => "sensor_errors",
-            Effect::InertiaError | Effect::ThrustError => return None,
-        })
+        match self {
+            Effect::GyroBias | Effect::GyroScale | Effect::Misalignment => Some("sensor_errors"),
+            Effect::InertiaError | Effect::ThrustError => None,
+            // The other switches are named as the library names the effects (model/effects.rs).
+            e => Some(e.name()),
+        }
     }
 
     /// Per parameter, the value at which the effect does nothing (`None`: a parameter that means

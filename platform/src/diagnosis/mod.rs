@@ -63,9 +63,9 @@ pub struct HowFar {
     /// What the corrected model scores on data simulated from itself around the same windows with
     /// the measured noise (parametric bootstrap): start-state errors and noise, no model error.
     pub achievable_floor: f64,
-    /// Standard error of a held-out cost about the floor from the noise alone (the spread between
-    /// the bootstrap's draws, window by window): a cost within ~2 of these of the floor cannot be
-    /// told from it.
+    /// Standard uncertainty of the floor: the noise's scatter of a held-out cost (the spread between
+    /// the bootstrap's draws, window by window) and the bootstrap's systematic error, combined; a
+    /// cost within 2 of these of the floor cannot be told from it.
     pub achievable_floor_se: f64,
     /// (reference − corrected) / (reference − achievable floor); `None` when the reference has no
     /// gap above that floor.
@@ -243,7 +243,10 @@ pub fn diagnose(
 }
 
 /// The reference's and the corrected model's held-out costs against the floors.
-fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, se: f64, cfg: &DiagnosisConfig) -> HowFar {
+fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, noise_se: f64, cfg: &DiagnosisConfig) -> HowFar {
+    // The floor's uncertainty: the noise's scatter and the bootstrap's own systematic error
+    // (measured on the gap-bench's tiers, `floor.systematic_uncertainty`).
+    let se = noise_se.hypot(cfg.floor.systematic_uncertainty);
     let reference_cost = hs[0].normalised();
     let corrected_cost = hs.last().map(|s| s.normalised()).unwrap_or(reference_cost);
     let achievable_floor = floor.normalised();

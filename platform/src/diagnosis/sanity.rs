@@ -14,12 +14,11 @@
 //!   far from 1 that is no unit factor, a warning.
 
 use super::config::SanityConfig;
+use super::consistency::q_avg;
 use super::log::{ATT, GAMMA, GAMMA_DOT, GYRO, Log, WHEEL, reading_column};
 use crate::config::RigConfig;
 use crate::model::cluster::N_UNITS;
 use anyhow::{Result, bail};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use shared::attitude::{Euler321, quat_from_euler};
 use std::collections::BTreeSet;
 use std::f64::consts::PI;
 
@@ -404,27 +403,6 @@ impl Spans {
         let n = (cfg.derivative_span_s / log.dt_s).round().max(1.0) as usize;
         let h = (cfg.average_half_width_s / log.dt_s).round() as usize;
         (log.len() > n + 2 * h + 1).then(|| Spans { n, h, step: (n / 2).max(1), t: n as f64 * log.dt_s })
-    }
-}
-
-fn q_of(log: &Log, k: usize) -> Quaternion<f64> {
-    let y = &log.y[k];
-    quat_from_euler(&Euler321 { phi: y[ATT], theta: y[ATT + 1], psi: y[ATT + 2] })
-}
-
-/// The attitude averaged over ±`h` samples around `k`.
-fn q_avg(log: &Log, k: usize, h: usize) -> UnitQuaternion<f64> {
-    let q0 = q_of(log, k);
-    let (a, b) = (k.saturating_sub(h), (k + h).min(log.len() - 1));
-    let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
-    for i in a..=b {
-        let q = q_of(log, i);
-        sum += if q.dot(&q0) < 0.0 { -q } else { q };
-    }
-    if sum.norm() > 0.0 {
-        UnitQuaternion::from_quaternion(sum)
-    } else {
-        UnitQuaternion::from_scaled_axis(Vector3::zeros())
     }
 }
 

@@ -227,6 +227,14 @@ fn insignificant(a: &Applied, interval: &[[f64; 2]], reference: &ModelSpec) -> (
     (out, tested)
 }
 
+/// Whether every parameter of `a` that has an absent value (zero friction; no lag: τ = 0, K = 1)
+/// has an interval holding it: the effect as fitted cannot be told from its absence.
+fn indistinguishable_from_zero(a: &Applied, interval: &[[f64; 2]]) -> bool {
+    let absent = a.change.effect.absent_values();
+    let tested: Vec<(usize, f64)> = absent.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
+    !tested.is_empty() && tested.iter().all(|&(i, v)| interval[i][0] <= v && v <= interval[i][1])
+}
+
 /// A fully fitted candidate.
 struct Fitted {
     blocks: Vec<Applied>,
@@ -338,6 +346,19 @@ pub fn search(
                 let (fb, iv, fr) = joint.fit(train, cfg, cfg.fit.max_iterations)?;
                 sims += fr.simulations;
                 let own = fb.len() - 1;
+                // A mis-set effect re-fitted to values that cannot be told from zero is the rig
+                // lacking it: the same change, said plainly, as its removal.
+                if c.kind == Kind::MisSet && attempt == 0 && indistinguishable_from_zero(&fb[own], &iv[own]) {
+                    let last = blocks.len() - 1;
+                    blocks[last] =
+                        Applied { change: Change::new(c.effect, Kind::OverModelled), params: vec![], held: vec![] };
+                    let joint = Joint::new(reference, blocks.clone(), cfg);
+                    let (fb, iv, fr) = joint.fit(train, cfg, cfg.fit.max_iterations)?;
+                    sims += fr.simulations + 1;
+                    let hold = holdout.stats_per_log(&prep(&build_model(reference, &fb))?);
+                    fitted = Some(Fitted { blocks: fb, intervals: iv, train: fr.stats, hold });
+                    break;
+                }
                 let (weak, tested) = insignificant(&fb[own], &iv[own], reference);
                 let model = prep(&build_model(reference, &fb))?;
                 let hold = holdout.stats_per_log(&model);
@@ -366,6 +387,11 @@ pub fn search(
             }
             let Some(f) = fitted else { continue };
             let own = &f.blocks[f.blocks.len() - 1];
+            if own.change != *c {
+                score.change = own.change.kind;
+                score.label = own.change.label();
+                score.verdict = format!("re-fitted to zero within its interval: scored as {}", own.change.label());
+            }
             let each: Vec<f64> =
                 f.hold.iter().zip(&hold_now).map(|(a, b)| improvement(b.normalised(), a.normalised())).collect();
             let total = improvement(hold_total(&hold_now).normalised(), hold_total(&f.hold).normalised());
@@ -373,7 +399,7 @@ pub fn search(
             score.training_improvement = Some(improvement(train_now.cost(), f.train.cost()));
             score.holdout_improvement = Some(total);
             score.holdout_each = each.clone();
-            score.parameters = named(*c, &own.params);
+            score.parameters = named(own.change, &own.params);
             score.held = held_names(own);
             if total < cfg.accept.min_holdout_improvement {
                 why.push(format!(
@@ -399,7 +425,9 @@ pub fn search(
                     why.push(format!("implausible: {} {p}", a.change.label()));
                 }
             }
-            score.verdict = why.join("; ");
+            if !why.is_empty() || score.verdict.is_empty() {
+                score.verdict = why.join("; ");
+            }
             if why.is_empty() {
                 passing.push((round_scores.len(), total, f));
             }
