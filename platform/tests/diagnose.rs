@@ -40,8 +40,26 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
                 if !r.top1_hit {
                     failures.push(format!("{}: found {:?}", e.name(), r.found));
                 }
-                if r.parameter_error.get(e.name()).is_none_or(|v| *v > 0.10) {
-                    failures.push(format!("{}: parameter error {:?} (10 % allowed)", e.name(), r.parameter_error));
+                // Per-parameter relative errors on these shorter recordings (100 s + 80 s): their
+                // median within 10 %, every one within 35 % (a small wheel's Coulomb term, a barely
+                // excited gyro axis; the full bench's figures are in docs/diagnosis.md).
+                let mut errs: Vec<f64> =
+                    r.parameter_errors.get(e.name()).map(|m| m.values().copied().collect()).unwrap_or_default();
+                errs.sort_by(f64::total_cmp);
+                let median = errs.get(errs.len() / 2).copied().unwrap_or(f64::INFINITY);
+                let max = errs.last().copied().unwrap_or(f64::INFINITY);
+                println!(
+                    "    {}: per-parameter error median {:.1} %, max {:.1} %",
+                    e.name(),
+                    100.0 * median,
+                    100.0 * max
+                );
+                if median > 0.10 || max > 0.35 {
+                    failures.push(format!(
+                        "{}: parameter errors {:?} (median 10 %, max 35 % allowed)",
+                        e.name(),
+                        r.parameter_errors
+                    ));
                 }
                 // The tool's own share, against its achievable floor: a complete explanation reads 90 % or more.
                 if r.holdout_gap_closed_vs_floor.is_nan() || r.holdout_gap_closed_vs_floor < 0.9 {
