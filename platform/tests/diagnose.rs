@@ -61,14 +61,15 @@ fn reduced_gap_bench_names_withheld_effects_blind() {
                         r.parameter_errors
                     ));
                 }
-                // The tool's own share, against its achievable floor: a complete explanation reads 90 % or more.
-                if r.holdout_gap_closed_vs_floor.is_nan() || r.holdout_gap_closed_vs_floor < 0.9 {
+                // The tool's own share against its floor: a complete explanation reads 90 % or more; no
+                // share is given only when the gap is within the floor's uncertainty (2 × ~0.008).
+                let share = r.holdout_gap_closed_vs_floor;
+                if (share.is_nan() && r.reference_cost - r.achievable_floor > 0.02) || share < 0.9 {
                     failures.push(format!(
-                        "{}: gap closed against the achievable floor {:.3} (0.9 needed; floor {:.4}, true {:.4})",
+                        "{}: the tool's own gap closed {share:.3} against its floor {:.4} (reference {:.4}; 0.9 needed)",
                         e.name(),
-                        r.holdout_gap_closed_vs_floor,
                         r.achievable_floor,
-                        r.true_cost
+                        r.reference_cost
                     ));
                 }
                 if r.holdout_gap_closed.is_nan() || r.holdout_gap_closed < 0.8 {

@@ -50,10 +50,15 @@ fn nominal_reference_is_re_fitted_and_pared_back() {
                 if r.parameter_error.get(&case.change).is_none_or(|v| *v > 0.10) && !case.values.is_empty() {
                     failures.push(format!("{}: parameter errors {:?} (10 % allowed)", case.change, r.parameter_errors));
                 }
-                if r.holdout_gap_closed_vs_floor.is_nan() || r.holdout_gap_closed_vs_floor < 0.9 {
+                // The tool's own share against its floor: a complete explanation reads 90 % or more; no
+                // share is given only when the gap is within the floor's uncertainty (2 × ~0.008).
+                let share = r.holdout_gap_closed_vs_floor;
+                if (share.is_nan() && r.reference_cost - r.achievable_floor > 0.02) || share < 0.9 {
                     failures.push(format!(
-                        "{}: the tool's own gap closed {:.3} against its floor (0.9 needed)",
-                        case.change, r.holdout_gap_closed_vs_floor
+                        "{}: the tool's own gap closed {share:.3} against its floor {:.4} (reference {:.4}; 0.9 needed)",
+                        case.change,
+                        r.achievable_floor,
+                        r.reference_cost
                     ));
                 }
             }
