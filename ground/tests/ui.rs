@@ -808,27 +808,20 @@ fn live_readouts_sequence_momentum_and_gains_in_force() {
     h.get_by_label_contains("in force: Gp [2.0, 2.0, 2.0]");
 }
 
+/// Each plot's name and height.
+fn plot_heights(h: &Harness<'static, GroundApp>) -> Vec<(String, f32)> {
+    h.state().widget_rects().into_iter().filter(|(n, _)| n.starts_with("plot_")).map(|(n, r)| (n, r.height())).collect()
+}
+
 /// "Fewer, larger": only the essential plots, each taller, with its unit on the y axis.
 #[test]
 fn fewer_larger_plots() {
     let mut h = harness(fed_app(400));
     h.run();
-    let before: Vec<(String, f32)> = h
-        .state()
-        .widget_rects()
-        .into_iter()
-        .filter(|(n, _)| n.starts_with("plot_"))
-        .map(|(n, r)| (n, r.height()))
-        .collect();
+    let before = plot_heights(&h);
     h.get_by_label("Fewer, larger").click();
     h.run();
-    let after: Vec<(String, f32)> = h
-        .state()
-        .widget_rects()
-        .into_iter()
-        .filter(|(n, _)| n.starts_with("plot_"))
-        .map(|(n, r)| (n, r.height()))
-        .collect();
+    let after = plot_heights(&h);
     println!("plots before: {before:?}\nafter Fewer, larger: {after:?}");
     assert!(before.iter().all(|(_, h)| *h >= 90.0), "every plot area tall enough for five y ticks");
     assert_eq!(after.len(), 4);

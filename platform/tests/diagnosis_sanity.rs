@@ -84,17 +84,9 @@ fn unit_errors_in_an_exported_session_are_refused_before_fitting() {
 
     // `platform diagnose` refuses it before fitting (exit 2, the message on stderr).
     let bad = dir.join("gimbal_degrees.csv");
-    let o = Command::new(env!("CARGO_BIN_EXE_platform"))
-        .arg("diagnose")
-        .arg(&bad)
-        .arg("--holdout")
-        .arg(&clean)
-        .arg("--quiet")
-        .output()
-        .expect("diagnose");
-    let err = String::from_utf8_lossy(&o.stderr);
-    println!("platform diagnose gimbal_degrees.csv: exit {:?}: {}", o.status.code(), err.trim());
-    assert_eq!(o.status.code(), Some(2));
+    let (code, err) = diagnose_cli(&bad, &clean);
+    println!("platform diagnose gimbal_degrees.csv: exit {code:?}: {}", err.trim());
+    assert_eq!(code, Some(2));
     assert!(err.contains("refused before fitting") && err.contains("`gimbal_angle_rad_1`"), "{err}");
 
     // Flags as MATLAB writes them (`1.0`, `0.0`) are read as 1/0: every third row held and firing.
@@ -140,15 +132,20 @@ fn unit_errors_in_an_exported_session_are_refused_before_fitting() {
     let text = std::fs::read_to_string(&clean).expect("read");
     let rows: Vec<&str> = text.lines().enumerate().filter(|(i, _)| *i == 0 || i % 2 == 1).map(|(_, l)| l).collect();
     std::fs::write(&slow, rows.join("\n") + "\n").expect("write");
+    let (_, err) = diagnose_cli(&slow, &clean);
+    println!("every other row: {}", err.trim());
+    assert!(err.contains(&format!("{}: sampled every 0.01", slow.display())), "{err}");
+}
+
+/// `platform diagnose TRAIN --holdout HOLD --quiet`: its exit code and standard error.
+fn diagnose_cli(train: &Path, holdout: &Path) -> (Option<i32>, String) {
     let o = Command::new(env!("CARGO_BIN_EXE_platform"))
         .arg("diagnose")
-        .arg(&slow)
+        .arg(train)
         .arg("--holdout")
-        .arg(&clean)
+        .arg(holdout)
         .arg("--quiet")
         .output()
         .expect("diagnose");
-    let err = String::from_utf8_lossy(&o.stderr);
-    println!("every other row: {}", err.trim());
-    assert!(err.contains(&format!("{}: sampled every 0.01", slow.display())), "{err}");
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
 }

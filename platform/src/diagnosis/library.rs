@@ -373,18 +373,11 @@ impl Effect {
     /// Puts the effect into a simulated rig's true configuration (gap-bench): the plant effects as
     /// [`apply`](Self::apply) does, the gyro's errors into its sensor model.
     pub fn inject(self, p: &[f64], rig: &mut RigConfig) {
-        let mut m = ModelSpec { rig: rig.clone(), gyro: GyroErrors::default() };
+        // The rig as a model, the effect applied, and back: `to_rig` puts the gyro's errors into
+        // its sensor model, as the simulated rig reads them.
+        let mut m = ModelSpec::from_rig(rig.clone());
         self.apply(p, &mut m);
-        *rig = m.rig;
-        let g = &mut rig.sensors.rate_gyro;
-        let deg = 180.0 / std::f64::consts::PI;
-        match self {
-            Effect::GyroBias => g.bias_deg_s = m.gyro.bias_rad_s.map(|b| b * deg),
-            Effect::GyroScale => g.scale_factor_error = m.gyro.scale_error,
-            Effect::Misalignment => g.misalignment_rad = m.gyro.misalignment_rad,
-            _ => return,
-        }
-        rig.effects.sensor_errors = true;
+        *rig = m.to_rig();
     }
 
     /// Removes the effect from a model (a reference model that lacks it).
