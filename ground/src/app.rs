@@ -14,6 +14,7 @@
 mod bottom;
 pub mod checks;
 mod commands;
+mod model_view;
 mod plots;
 mod replay;
 mod reports;
@@ -112,6 +113,10 @@ struct PlotControls {
     /// Fewer, larger plots: only the essentials (attitude, wheel speeds, gimbal angles, tilt),
     /// each taller.
     large: bool,
+    /// "Model vs rig": the shadow model's summary, residual strips and dashed predictions.
+    model: bool,
+    /// How many times the 3-D ghost magnifies the model's attitude error.
+    ghost_gain: f64,
 }
 
 /// What one plot drew in the last frame, for tests (kittest and the browser): whether it was
@@ -130,6 +135,36 @@ pub struct PlotStat {
     pub max_step_s: f64,
     /// Line segments drawn (gaps break a line into segments).
     pub segments: usize,
+    /// Points of the model's (dashed) lines drawn.
+    pub model_points: usize,
+}
+
+impl PlotStat {
+    fn empty(slug: &str, window: [f64; 2]) -> PlotStat {
+        PlotStat {
+            slug: slug.to_string(),
+            points: 0,
+            t_min: None,
+            t_max: None,
+            window,
+            max_step_s: 0.0,
+            segments: 0,
+            model_points: 0,
+        }
+    }
+
+    /// Counts one drawn line segment.
+    fn add_segment(&mut self, seg: &[[f64; 2]]) {
+        self.points += seg.len();
+        self.segments += 1;
+        for w in seg.windows(2) {
+            self.max_step_s = self.max_step_s.max(w[1][0] - w[0][0]);
+        }
+        if let (Some(a), Some(b)) = (seg.first(), seg.last()) {
+            self.t_min = Some(self.t_min.map_or(a[0], |m: f64| m.min(a[0])));
+            self.t_max = Some(self.t_max.map_or(b[0], |m: f64| m.max(b[0])));
+        }
+    }
 }
 
 /// Replay controls being dragged (sent when let go, so a drag is one message).
@@ -190,7 +225,14 @@ impl GroundApp {
             pending: None,
             forms: Forms::default(),
             // 60 s: the span of the paper's Figs 18-21.
-            plot: PlotControls { window_s: 60.0, paused_at_s: None, shown: plots::default_shown(), large: false },
+            plot: PlotControls {
+                window_s: 60.0,
+                paused_at_s: None,
+                shown: plots::default_shown(),
+                large: false,
+                model: true,
+                ghost_gain: 10.0,
+            },
             replay: ReplayControls::default(),
             wheel_angle_rad: [0.0; 4],
             last_wheel_t_s: None,
@@ -459,7 +501,16 @@ impl GroundApp {
             style::placeholder(ui, why);
             return;
         };
-        let scene = view3d::Scene::from_telemetry(frame, self.session.store().platform.as_ref(), self.wheel_angle_rad);
+        let ghost = if self.plot.model {
+            self.session.store().shown_shadow().latest.as_ref().and_then(|f| {
+                let m = &f.measured[shared::channels::ATT..shared::channels::ATT + 3];
+                model_view::ghost_attitude(frame.attitude.q, [m[0], m[1], m[2]], f.predicted_q, self.plot.ghost_gain)
+            })
+        } else {
+            None
+        };
+        let scene = view3d::Scene::from_telemetry(frame, self.session.store().platform.as_ref(), self.wheel_angle_rad)
+            .with_ghost(ghost);
         let v = self.view3d.get_or_insert_with(|| view3d::View3d::new(rs));
         let r = v.show(ui, rs, &scene);
         self.rects.push(("view3d".to_string(), r.rect));

@@ -12,6 +12,7 @@ use shared::mode::{Event, EventKind, Mode};
 use shared::protocol::{
     AckStatus, Bucket, HistoryEntry, PlatformSummary, ReportEntry, Role, ServerMessage, SessionEntry,
 };
+use shared::shadow::{N_GROUPS, ShadowFrame};
 use shared::telemetry::Telemetry;
 use std::collections::{BTreeMap, VecDeque};
 
@@ -99,6 +100,19 @@ impl Channel {
             Channel::Moi(i) => (format!("moi.x.{i}"), 1.0),
             Channel::Condition => ("moi.condition_number".to_string(), 1.0),
             Channel::Tilt => ("health.tilt_rad".to_string(), d),
+        }
+    }
+
+    /// The plotted channel showing shadow channel `c` ([`shared::channels::CHANNELS`]), if one
+    /// does: the model's gyro over the rates, its DMU angles over the attitude.
+    pub fn of_shadow(c: usize) -> Option<Channel> {
+        use shared::channels::{ATT, GAMMA, GAMMA_DOT, GYRO, WHEEL};
+        match c {
+            _ if c < ATT => Some(Channel::Rate(c - GYRO)),
+            _ if c < WHEEL => Some(Channel::Euler(c - ATT)),
+            _ if c < GAMMA => Some(Channel::WheelSpeed(c - WHEEL)),
+            _ if c < GAMMA_DOT => Some(Channel::Gimbal(c - GAMMA)),
+            _ => None,
         }
     }
 
@@ -208,6 +222,64 @@ pub struct Store {
     /// Frames the platform said this client missed.
     pub dropped_frames: u64,
     pub frames: u64,
+    /// The shadow model beside the live rig, and the replay's recorded one.
+    pub shadow: ShadowView,
+    pub replay_shadow: ShadowView,
+}
+
+/// What the ground station keeps of the shadow model (docs/shadow.md).
+#[derive(Debug, Default)]
+pub struct ShadowView {
+    pub latest: Option<ShadowFrame>,
+    /// The model's predictions in plotted units, per plotted channel, bounded by [`MAX_POINTS`].
+    pub predicted: BTreeMap<Channel, VecDeque<[f64; 2]>>,
+    /// RMS normalised residual of each channel group of [`shared::channels::GROUPS`] (1 = noise).
+    pub residual: [VecDeque<[f64; 2]>; N_GROUPS],
+}
+
+impl ShadowView {
+    fn push(&mut self, f: ShadowFrame) {
+        for s in &f.series {
+            // A seek backwards in a replay, or a restarted platform, restarts the series.
+            if self.residual[0].back().is_some_and(|p| p[0] > s.t_s) {
+                self.clear();
+            }
+            for (c, v) in s.predicted.iter().enumerate() {
+                if let Some(ch) = Channel::of_shadow(c)
+                    && v.is_finite()
+                {
+                    bounded_push(self.predicted.entry(ch).or_default(), [s.t_s, v * ch.field().1]);
+                }
+            }
+            for (g, v) in s.group_rms.iter().enumerate() {
+                if v.is_finite() {
+                    bounded_push(&mut self.residual[g], [s.t_s, *v]);
+                }
+            }
+        }
+        self.latest = Some(f);
+    }
+
+    fn clear(&mut self) {
+        self.latest = None;
+        self.predicted.clear();
+        for r in &mut self.residual {
+            r.clear();
+        }
+    }
+
+    /// Points held (the memory bound).
+    fn points(&self) -> usize {
+        self.predicted.values().map(VecDeque::len).sum::<usize>()
+            + self.residual.iter().map(VecDeque::len).sum::<usize>()
+    }
+}
+
+fn bounded_push(s: &mut VecDeque<[f64; 2]>, p: [f64; 2]) {
+    s.push_back(p);
+    while s.len() > MAX_POINTS {
+        s.pop_front();
+    }
 }
 
 fn push(series: &mut BTreeMap<Channel, VecDeque<[f64; 2]>>, t: &Telemetry) {
@@ -278,6 +350,7 @@ impl Store {
         r.t_s = t_s;
         let session = r.session.clone();
         self.replay_series.clear();
+        self.replay_shadow.clear();
         if channels.is_empty() {
             self.range_request = None;
             return None;
@@ -309,6 +382,7 @@ impl Store {
         self.latest_replay = None;
         self.range_request = None;
         self.replay_series.clear();
+        self.replay_shadow.clear();
     }
 
     /// Acknowledges (clears) the live alerts.
@@ -327,9 +401,16 @@ impl Store {
         if self.replaying { &self.replay_series } else { &self.series }
     }
 
+    /// The shadow model of what the views show: the replay's recorded one while replaying.
+    pub fn shown_shadow(&self) -> &ShadowView {
+        if self.replaying { &self.replay_shadow } else { &self.shadow }
+    }
+
     /// Points held in all series (the memory bound).
     pub fn points(&self) -> usize {
-        self.series.values().chain(self.replay_series.values()).map(|s| s.len()).sum()
+        self.series.values().chain(self.replay_series.values()).map(|s| s.len()).sum::<usize>()
+            + self.shadow.points()
+            + self.replay_shadow.points()
     }
 
     /// A new connection: nothing of the old one may be shown as current.
@@ -363,6 +444,7 @@ impl Store {
                 self.latest_replay = None;
                 self.range_request = None;
                 self.replay_series.clear();
+                self.replay_shadow.clear();
                 if let Some(t) = latest {
                     self.live_mode_seen = Some(t.mode);
                     self.latest = Some(*t);
@@ -426,6 +508,7 @@ impl Store {
                 if self.replay.as_ref().is_none_or(|r| r.session != session) {
                     // Another session (or the first): nothing of the last one may show.
                     self.replay_series.clear();
+                    self.replay_shadow.clear();
                     self.latest_replay = None;
                     self.range_request = None;
                 }
@@ -435,6 +518,13 @@ impl Store {
             ServerMessage::Range { session, field, buckets } => {
                 self.apply_range(&session, &field, &buckets);
                 self.ranges.insert(field, buckets);
+            }
+            ServerMessage::Shadow { replay, frame } => {
+                if !replay {
+                    self.shadow.push(*frame);
+                } else if self.replaying {
+                    self.replay_shadow.push(*frame);
+                }
             }
         }
     }

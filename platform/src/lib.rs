@@ -23,4 +23,5 @@ pub mod fsw;
 pub mod hardware;
 pub mod link;
 pub mod session;
+pub mod shadow;
 pub mod sim;

@@ -54,9 +54,19 @@ enum Command {
     /// Run the simulated rig and the flight software at 200 Hz in real time, record the session,
     /// and serve the WebSocket link (/ws), the ground station (/) and the sessions.
     Serve {
-        /// Rig configuration (the simulated rig's truth).
-        #[arg(long, default_value = "assets/iacs.toml")]
-        config: PathBuf,
+        /// Rig configuration: the simulated rig's truth (`--config` is the older name).
+        #[arg(long, visible_alias = "config", default_value = "assets/iacs.toml")]
+        rig: PathBuf,
+        /// The reference model run beside the rig as its shadow (docs/shadow.md): a rig
+        /// configuration (default: the nominal assets/iacs.toml, whatever `--rig` is).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Run no shadow model.
+        #[arg(long, conflicts_with = "model")]
+        no_shadow: bool,
+        /// Shadow configuration (default: the shipped assets/shadow.toml).
+        #[arg(long)]
+        shadow_config: Option<PathBuf>,
         /// Flight software configuration (default: the shipped assets/flight.toml).
         #[arg(long)]
         flight: Option<PathBuf>,
@@ -258,7 +268,10 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Serve {
-            config,
+            rig: config,
+            model,
+            no_shadow,
+            shadow_config,
             flight,
             bind,
             sessions,
@@ -299,7 +312,21 @@ fn run(cli: Cli) -> Result<()> {
                 gimbal_deg: [90.0; 4],
                 ..Default::default()
             };
+            let shadow = if no_shadow {
+                None
+            } else {
+                let config = match &shadow_config {
+                    Some(p) => platform::shadow::ShadowConfig::load(p)?,
+                    None => platform::shadow::ShadowConfig::default_config(),
+                };
+                let (model, name) = match &model {
+                    Some(p) => (platform::sim::config::RigConfig::load(p)?, p.display().to_string()),
+                    None => (platform::sim::config::RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string()),
+                };
+                Some(platform::link::ShadowSetup { model, name, config })
+            };
             platform::link::serve(platform::link::ServeOptions {
+                shadow,
                 rig,
                 flight,
                 link,

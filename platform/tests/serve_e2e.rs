@@ -50,7 +50,9 @@ fn start_in(dir: PathBuf) -> Platform {
 fn start_with(dir: PathBuf, extra: &[&str]) -> Platform {
     let mut child = Command::new(env!("CARGO_BIN_EXE_platform"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["serve", "--config", "../assets/iacs.toml", "--bind", "127.0.0.1:0", "--duration", "120"])
+        .arg("serve")
+        .args(if extra.contains(&"--rig") { &[][..] } else { &["--rig", "../assets/iacs.toml"][..] })
+        .args(["--bind", "127.0.0.1:0", "--duration", "120"])
         .arg("--sessions")
         .arg(dir.join("sessions"))
         .arg("--token-file")
@@ -691,4 +693,102 @@ fn a_slow_client_loses_frames_and_is_told() {
     let n = d["frames"].as_u64().unwrap_or(0);
     println!("slow client: told {n} frames were dropped");
     assert!(n > 0);
+}
+
+/// `platform serve` whose simulated rig is `rig_toml`, with the shadow's shares over 20 s.
+fn start_shadow(name: &str, rig_toml: &str) -> Platform {
+    let dir = tmp(name);
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    std::fs::write(dir.join("rig.toml"), rig_toml).expect("rig.toml");
+    let shadow = include_str!("../../assets/shadow.toml").replace("horizon_s = 60.0", "horizon_s = 20.0");
+    std::fs::write(dir.join("shadow.toml"), shadow).expect("shadow.toml");
+    let (rig, cfg) = (dir.join("rig.toml"), dir.join("shadow.toml"));
+    let (rig, cfg) = (rig.to_string_lossy().into_owned(), cfg.to_string_lossy().into_owned());
+    start_with(dir, &["--rig", &rig, "--shadow-config", &cfg])
+}
+
+/// The first shadow frame whose shares cover at least `span_s`, printed channel by channel.
+fn shadow_frame(c: &mut Client, span_s: f64) -> Value {
+    let m = c.until(60.0, "a shadow frame over the horizon", |v| {
+        v["type"] == "shadow" && v["frame"]["horizon_s"].as_f64().is_some_and(|h| h >= span_s)
+    });
+    let f = m["frame"].clone();
+    assert_eq!(m["replay"], false);
+    let names: Vec<&str> = shared::channels::CHANNELS.iter().map(|c| c.name).collect();
+    println!("shadow at t = {} s, model {}, horizon {} s:", f["t_s"], f["model"], f["horizon_s"]);
+    for (k, n) in names.iter().enumerate() {
+        println!(
+            "  {n:<16} mean r² {:>7.2}  share {:>6.3}",
+            f["mean_r2"][k].as_f64().unwrap_or(f64::NAN),
+            f["share"][k].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    println!("  regimes {}", f["regimes"]);
+    println!(
+        "  cpu fraction {}, dropped {}, series {} samples",
+        f["cpu_fraction"],
+        f["dropped_frames"],
+        f["series"].as_array().map_or(0, Vec::len)
+    );
+    f
+}
+
+fn mean_r2(f: &Value, channel: usize) -> f64 {
+    f["mean_r2"][channel].as_f64().expect("mean_r2")
+}
+
+/// A model equal to the rig: every channel inside the noise band, from a fresh `platform serve`.
+#[test]
+fn shadow_of_a_null_rig_stays_in_the_noise_band() {
+    let p = start_shadow("shadow-null", include_str!("../../assets/iacs.toml"));
+    let mut c = Client::connect(&p);
+    let f = shadow_frame(&mut c, 15.0);
+    let band = f["noise_band_mean_r2"].as_f64().expect("band");
+    for k in 0..shared::channels::N_CH {
+        assert!(
+            mean_r2(&f, k) <= band,
+            "{} mean r² {} over the band {band}",
+            shared::channels::CHANNELS[k].name,
+            mean_r2(&f, k)
+        );
+    }
+    assert_eq!(f["model"], "nominal (assets/iacs.toml)");
+    assert_eq!(f["dropped_frames"], 0);
+    let cpu = f["cpu_fraction"].as_f64().expect("cpu");
+    assert!(cpu > 0.0 && cpu < 0.5, "shadow CPU {cpu}");
+}
+
+/// The simulated rig's centre of mass 3× further off the pivot sideways than the model's: the
+/// idle platform swings differently, the live residual leaves the noise band on the body rates
+/// and the where-share names them.
+#[test]
+fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
+    let nominal = include_str!("../../assets/iacs.toml");
+    let rig = nominal.replace("cm_offset_m = [0.00001, -0.00001, 0.0001]", "cm_offset_m = [0.00003, -0.00003, 0.0001]");
+    assert_ne!(rig, nominal, "the rig file changed");
+    let p = start_shadow("shadow-cm", &rig);
+    let mut c = Client::connect(&p);
+    let f = shadow_frame(&mut c, 15.0);
+    let band = f["noise_band_mean_r2"].as_f64().expect("band");
+    use shared::channels::GYRO;
+    assert!(mean_r2(&f, GYRO) > band && mean_r2(&f, GYRO + 1) > band, "gyro p and q above the band");
+    let share = f["share"][GYRO].as_f64().unwrap_or(0.0) + f["share"][GYRO + 1].as_f64().unwrap_or(0.0);
+    assert!(share > 0.8, "gyro p and q carry {share:.2} of the unexplained error");
+    let top = f["regimes"][0]["channel"].as_str().unwrap_or_default();
+    assert!(top == "gyro_p" || top == "gyro_q", "the largest regime cell is on {top}");
+    // The session records the shadow as its own channel (read back after a kill -9).
+    drop(c);
+    let mut p = p;
+    p.child.kill().expect("kill");
+    let _ = p.child.wait();
+    let path = std::fs::read_dir(p.dir.join("sessions")).expect("dir").flatten().next().expect("session").path();
+    let s = platform::session::Session::open(&path).expect("session");
+    let recorded: Vec<shared::shadow::ShadowFrame> = s
+        .messages_as::<shared::shadow::ShadowFrame>("/shadow")
+        .expect("/shadow channel")
+        .map(|m| m.expect("a shadow frame").1)
+        .collect();
+    let last = recorded.last().expect("shadow frames recorded");
+    println!("{} shadow frames recorded, the last at t = {:.2} s", recorded.len(), last.t_s);
+    assert!(recorded.len() >= 50 && last.mean_r2[GYRO] > band);
 }

@@ -3,8 +3,10 @@
 //! frame.
 
 pub mod attitude;
+pub mod channels;
 pub mod mode;
 pub mod protocol;
 pub mod rig;
+pub mod shadow;
 pub mod telemetry;
 pub mod units;

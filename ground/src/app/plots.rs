@@ -5,10 +5,11 @@
 //! Each plot has y ticks with its unit; "Fewer, larger" shows only the essentials, taller. A
 //! time step over the gap threshold breaks a line (a seek or a lost link shows as a gap).
 
+use super::model_view::{model_colour, model_lines, residual_plot};
 use super::{GroundApp, PlotStat, style};
 use crate::store::Channel;
 use egui::{RichText, Ui};
-use egui_plot::{AxisHints, GridInput, GridMark, Line, Plot};
+use egui_plot::{AxisHints, GridInput, GridMark, Line, LineStyle, Plot};
 use std::collections::VecDeque;
 
 /// The time-window slider's range [s].
@@ -28,7 +29,7 @@ const ESSENTIAL: [&str; 4] = ["attitude", "wheel_speed", "gimbal_angle", "tilt"]
 /// straight line across it.
 const MIN_GAP_S: f64 = 1.0;
 /// Line colours, one per axis or unit.
-const COLOURS: [egui::Color32; 6] = [
+pub const COLOURS: [egui::Color32; 6] = [
     egui::Color32::from_rgb(235, 90, 80),
     egui::Color32::from_rgb(90, 200, 110),
     egui::Color32::from_rgb(90, 150, 240),
@@ -192,6 +193,12 @@ impl GroundApp {
                 }
             });
             self.rects.push(("plots_menu".to_string(), m.response.rect));
+            let b = ui
+                .add(egui::Button::new("Model vs rig").selected(self.plot.model))
+                .on_hover_text("the shadow model: where the gap is now, residual strips, predictions dashed");
+            if self.track("plots_model", b).clicked() {
+                self.plot.model = !self.plot.model;
+            }
         });
         if self.session.store().replaying {
             let what = match self.session.store().replay.as_ref() {
@@ -201,6 +208,9 @@ impl GroundApp {
             ui.label(RichText::new(what).color(egui::Color32::BLACK).background_color(style::WARN).strong());
         } else {
             ui.label(RichText::new("LIVE").color(style::OK).strong());
+        }
+        if self.plot.model {
+            self.model_summary(ui);
         }
         self.plot_stats.clear();
         let Some(t_end) = self.plot.paused_at_s.or(t_now) else {
@@ -221,7 +231,7 @@ impl GroundApp {
             style::placeholder(ui, "no plots chosen (plots…)");
             return;
         }
-        let n = shown.len() as f32;
+        let n = shown.len() as f32 + if self.plot.model { 1.0 } else { 0.0 };
         let min_h = if self.plot.large { LARGE_PLOT_H } else { MIN_PLOT_H };
         let header_h = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
         let h = ((ui.available_height() - n * (header_h + 2.0 * ui.spacing().item_spacing.y)) / n).max(min_h);
@@ -231,7 +241,13 @@ impl GroundApp {
         let gap_s = MIN_GAP_S.max(3.0 * bucket_s);
         let link = egui::Id::unique("iacs_time_cursor");
         let mut stats = Vec::new();
+        let model = self.plot.model;
         egui::ScrollArea::vertical().id_salt("plots_scroll").show(ui, |ui| {
+            if model {
+                let (st, rect) = residual_plot(ui, self.session.store().shown_shadow(), [t0, t_end], h, gap_s);
+                stats.push(st);
+                self.rects.push(("plot_model_residual".to_string(), rect));
+            }
             for (slug, title, unit, chans, _) in shown {
                 ui.horizontal(|ui| {
                     let header = if unit.is_empty() { title.to_string() } else { format!("{title} [{unit}]") };
@@ -248,26 +264,16 @@ impl GroundApp {
                             .map(|s| (c.label(), segments(&window_points(s, t0, t_end, MAX_LINE_POINTS), gap_s)))
                     })
                     .collect();
-                let mut st = PlotStat {
-                    slug: slug.to_string(),
-                    points: 0,
-                    t_min: None,
-                    t_max: None,
-                    window: [t0, t_end],
-                    max_step_s: 0.0,
-                    segments: 0,
-                };
+                let mut st = PlotStat::empty(slug, [t0, t_end]);
                 for seg in lines.iter().flat_map(|(_, segs)| segs) {
-                    st.points += seg.len();
-                    st.segments += 1;
-                    for w in seg.windows(2) {
-                        st.max_step_s = st.max_step_s.max(w[1][0] - w[0][0]);
-                    }
-                    if let (Some(a), Some(b)) = (seg.first(), seg.last()) {
-                        st.t_min = Some(st.t_min.map_or(a[0], |m: f64| m.min(a[0])));
-                        st.t_max = Some(st.t_max.map_or(b[0], |m: f64| m.max(b[0])));
-                    }
+                    st.add_segment(seg);
                 }
+                let model_segs = if model {
+                    model_lines(self.session.store().shown_shadow(), chans, t0, t_end, gap_s)
+                } else {
+                    Vec::new()
+                };
+                st.model_points = model_segs.iter().flatten().map(Vec::len).sum();
                 stats.push(st);
                 let unit_owned = unit.to_string();
                 let r = Plot::new(*slug)
@@ -292,6 +298,15 @@ impl GroundApp {
                         for (k, (name, segs)) in lines.into_iter().enumerate() {
                             for seg in segs {
                                 p.line(Line::new(name.clone(), seg).color(COLOURS[k % COLOURS.len()]));
+                            }
+                        }
+                        for (k, segs) in model_segs.into_iter().enumerate() {
+                            for seg in segs {
+                                p.line(
+                                    Line::new(format!("model {}", chans[k].label()), seg)
+                                        .color(model_colour(k))
+                                        .style(LineStyle::dashed_dense()),
+                                );
                             }
                         }
                     });

@@ -87,6 +87,8 @@ pub mod colours {
     pub const GRID_Y: [f32; 3] = [0.30, 0.62, 0.34];
     pub const TILT_CONE: [f32; 3] = [1.0, 0.76, 0.30];
     pub const LAMP: [f32; 3] = [1.0, 0.92, 0.45];
+    /// The shadow model's ghost.
+    pub const GHOST: [f32; 3] = [0.55, 0.95, 1.0];
     /// The background, sRGB (cleared straight into the non-sRGB target).
     pub const BACKGROUND: [f32; 3] = [0.11, 0.12, 0.14];
 }
@@ -118,6 +120,8 @@ mod size {
     pub const CONE_SLANT: f64 = 0.85;
     pub const LAMP_DISTANCE: f64 = 1.1;
     pub const LAMP_RADIUS: f64 = 0.04;
+    /// The ghost hub's scale: a shell just outside the hub, so it shows where the two differ.
+    pub const GHOST_SCALE: f32 = 1.08;
     /// Floor grid: half-size and spacing.
     pub const GRID_HALF: f64 = 2.0;
     pub const GRID_STEP: f64 = 0.25;
@@ -271,6 +275,20 @@ pub fn assemble(scene: &Scene, rig: &RigGeometry, out: &mut Vec<DrawItem>) {
         let m = body * mesh::rotation_z_to(axis);
         push(MeshId::Arrow, m, colour, 1.0, 1.0, Pass::Opaque);
         push(MeshId::Arrow, m, colour, 0.35, 0.0, Pass::Ghost);
+    }
+
+    // The shadow model's ghost: a see-through shell of the hub and its axes at the model's attitude.
+    if let Some(q) = scene.ghost_q {
+        let ghost = rotation(body_to_world(q));
+        let shell = ghost * Mat4::from_scale(Vec3::splat(GHOST_SCALE));
+        push(MeshId::Drum, shell, GHOST, 0.22, 0.6, Pass::Translucent);
+        for z in [rig.upper_plate_z_m, rig.lower_plate_z_m] {
+            push(MeshId::Plate, shell * translation(v3(0.0, 0.0, z)), GHOST, 0.22, 0.6, Pass::Translucent);
+        }
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+            let m = ghost * mesh::rotation_z_to(axis) * Mat4::from_scale(Vec3::splat(1.15));
+            push(MeshId::Arrow, m, GHOST, 0.7, 0.0, Pass::Translucent);
+        }
     }
 
     // The inertial grid on the floor, X and Y drawn in their axis colours.

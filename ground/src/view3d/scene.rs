@@ -18,6 +18,9 @@ pub struct Scene {
     pub tilt_limit_deg: f64,
     /// Direction from the platform to the sun-sensor lamp, inertial (Z down).
     pub lamp_direction_inertial: [f64; 3],
+    /// The shadow model's attitude, drawn as a see-through ghost of the hub and its axes
+    /// (docs/shadow.md); `None` draws none.
+    pub ghost_q: Option<[f64; 4]>,
 }
 
 /// `iacs.toml` `[sensors.environment]`: the lamp 10° above the horizon along inertial X.
@@ -37,6 +40,7 @@ impl Default for Scene {
             valves: [false; 8],
             tilt_limit_deg: DEFAULT_TILT_LIMIT_DEG,
             lamp_direction_inertial: DEFAULT_LAMP,
+            ghost_q: None,
         }
     }
 }
@@ -61,7 +65,16 @@ impl Scene {
             valves: t.commands.valves,
             tilt_limit_deg: if tilt.is_finite() && tilt > 0.0 && tilt < 90.0 { tilt } else { d.tilt_limit_deg },
             lamp_direction_inertial: normalised(lamp).unwrap_or(d.lamp_direction_inertial),
+            ghost_q: None,
         }
+    }
+}
+
+impl Scene {
+    /// The scene with the model's ghost at `q` (a non-finite or zero quaternion draws none).
+    pub fn with_ghost(mut self, q: Option<[f64; 4]>) -> Scene {
+        self.ghost_q = q.and_then(normalised);
+        self
     }
 }
 

@@ -17,6 +17,7 @@ use crate::sim::sensors::errors::TriadErrors;
 use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, Vector3};
 use rayon::prelude::*;
 use shared::attitude::{Euler321, euler_from_quat, quat_from_euler};
+use shared::channels::is_angle;
 use shared::rig::N_UNITS;
 use std::f64::consts::PI;
 
@@ -76,18 +77,19 @@ pub fn wrap(a: f64) -> f64 {
     d
 }
 
-fn is_angle(c: usize) -> bool {
-    (ATT..ATT + 3).contains(&c)
-}
-
 /// Each channel's white-noise σ over `logs`: the median absolute first difference / (√2 · 0.6745)
 /// (robust to the signal, which changes little from one 5 ms tick to the next), floored.
 pub fn noise_sigma(logs: &[Log], floor: &NoiseFloorConfig) -> [f64; N_CH] {
+    noise_sigma_of(&logs.iter().map(|l| l.y.as_slice()).collect::<Vec<_>>(), floor)
+}
+
+/// [`noise_sigma`] of runs of readings (each run contiguous in time).
+pub fn noise_sigma_of(runs: &[&[[f64; N_CH]]], floor: &NoiseFloorConfig) -> [f64; N_CH] {
     std::array::from_fn(|c| {
-        let mut d: Vec<f64> = logs
+        let mut d: Vec<f64> = runs
             .iter()
-            .flat_map(|l| {
-                l.y.windows(2).map(move |w| {
+            .flat_map(|y| {
+                y.windows(2).map(move |w| {
                     let x = w[1][c] - w[0][c];
                     if is_angle(c) { wrap(x).abs() } else { x.abs() }
                 })
@@ -163,6 +165,30 @@ impl<'a> Dataset<'a> {
         let settle = logs.first().map(|l| (cfg.initial_refine_s / l.dt_s).round() as usize).unwrap_or(0);
         let half = logs.first().map(|l| (cfg.initial_fit_half_width_s / l.dt_s).round() as usize).unwrap_or(0);
         Dataset { logs, windows, y0, sigma, settle, half }
+    }
+
+    /// One window `w` of `logs` (the live shadow's: its recording is the rig's last seconds).
+    pub fn single(logs: &'a [Log], w: Window, cfg: &WindowConfig, sigma: [f64; N_CH]) -> Dataset<'a> {
+        let l = &logs[w.log];
+        let half = (cfg.initial_fit_half_width_s / l.dt_s).round() as usize;
+        let settle = (cfg.initial_refine_s / l.dt_s).round() as usize;
+        let y0 = vec![std::array::from_fn(|c| local_fit(l, c, w.start, half))];
+        Dataset { logs, windows: vec![w], y0, sigma, settle, half }
+    }
+
+    /// Ticks of recording a window's start state needs before and after its start: the
+    /// straight-line fit, the delay line and the model-refined start ([`Self::start_state`]).
+    pub fn start_margins(cfg: &WindowConfig, dt_s: f64) -> (usize, usize) {
+        let half = (cfg.initial_fit_half_width_s / dt_s).round() as usize;
+        let settle = (cfg.initial_refine_s / dt_s).round() as usize;
+        let back = (MAX_DELAY_S / dt_s).ceil() as usize + 2;
+        (half.max(back), half.max(settle) + 1)
+    }
+
+    /// The state window `wi` starts from for model `p`: estimated from the readings, then
+    /// refined with `p` over the first ticks.
+    pub fn start_state(&self, p: &Prepared, wi: usize) -> PlantState {
+        self.refined_state(p, wi)
     }
 
     pub fn samples(&self) -> usize {

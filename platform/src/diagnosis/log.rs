@@ -18,51 +18,7 @@ use shared::telemetry::{Telemetry, TruthFrame};
 use std::collections::HashMap;
 use std::path::Path;
 
-/// Compared channels: gyro (3), attitude (3), wheel speeds (4), gimbal angles (4), gimbal rates (4).
-pub const N_CH: usize = 18;
-pub const GYRO: usize = 0;
-pub const ATT: usize = 3;
-pub const WHEEL: usize = 6;
-pub const GAMMA: usize = 10;
-pub const GAMMA_DOT: usize = 14;
-
-/// A channel's name and how it is shown (SI inside, the unit researchers read outside).
-#[derive(Debug, Clone, Copy)]
-pub struct ChannelInfo {
-    pub name: &'static str,
-    pub unit: &'static str,
-    /// Display value = SI value × this.
-    pub to_display: f64,
-}
-
-const DEG: f64 = 180.0 / std::f64::consts::PI;
-const RPM: f64 = 30.0 / std::f64::consts::PI;
-
-pub const CHANNELS: [ChannelInfo; N_CH] = {
-    const fn c(name: &'static str, unit: &'static str, to_display: f64) -> ChannelInfo {
-        ChannelInfo { name, unit, to_display }
-    }
-    [
-        c("gyro_p", "deg/s", DEG),
-        c("gyro_q", "deg/s", DEG),
-        c("gyro_r", "deg/s", DEG),
-        c("att_phi", "deg", DEG),
-        c("att_theta", "deg", DEG),
-        c("att_psi", "deg", DEG),
-        c("wheel_speed_1", "rpm", RPM),
-        c("wheel_speed_2", "rpm", RPM),
-        c("wheel_speed_3", "rpm", RPM),
-        c("wheel_speed_4", "rpm", RPM),
-        c("gimbal_angle_1", "deg", DEG),
-        c("gimbal_angle_2", "deg", DEG),
-        c("gimbal_angle_3", "deg", DEG),
-        c("gimbal_angle_4", "deg", DEG),
-        c("gimbal_rate_1", "deg/s", DEG),
-        c("gimbal_rate_2", "deg/s", DEG),
-        c("gimbal_rate_3", "deg/s", DEG),
-        c("gimbal_rate_4", "deg/s", DEG),
-    ]
-};
+pub use shared::channels::{ATT, CHANNELS, ChannelInfo, GAMMA, GAMMA_DOT, GYRO, N_CH, WHEEL};
 
 /// One recording.
 #[derive(Debug, Clone, Default)]
@@ -119,13 +75,7 @@ impl Log {
         for f in frames {
             log.t_s.push(f.t_s);
             log.cmd.push(commands_of(f));
-            let mut y = [0.0; N_CH];
-            y[GYRO..GYRO + 3].copy_from_slice(&f.attitude_dmu.omega_rad_s);
-            y[ATT..ATT + 3].copy_from_slice(&f.attitude_dmu.euler_rad);
-            y[WHEEL..WHEEL + 4].copy_from_slice(&f.wheel_speed_rad_s);
-            y[GAMMA..GAMMA + 4].copy_from_slice(&f.gamma_rad);
-            y[GAMMA_DOT..GAMMA_DOT + 4].copy_from_slice(&f.gamma_dot_rad_s);
-            log.y.push(y);
+            log.y.push(readings_of(f));
             est.push(f.attitude_mekf.q);
             if let Some(t) = f.truth {
                 truth.push(t);
@@ -391,7 +341,20 @@ pub fn reading_column(c: usize) -> String {
     csv_required_columns().get(1 + 3 * N_UNITS + N_THRUSTERS + c).cloned().unwrap_or_else(|| format!("channel {c}"))
 }
 
-fn commands_of(f: &Telemetry) -> Commands {
+/// The compared readings of a telemetry frame: the DMU path's rates and 3-2-1 angles (the paper's
+/// attitude path), wheel speeds, gimbal angles and rates.
+pub fn readings_of(f: &Telemetry) -> [f64; N_CH] {
+    let mut y = [0.0; N_CH];
+    y[GYRO..GYRO + 3].copy_from_slice(&f.attitude_dmu.omega_rad_s);
+    y[ATT..ATT + 3].copy_from_slice(&f.attitude_dmu.euler_rad);
+    y[WHEEL..WHEEL + 4].copy_from_slice(&f.wheel_speed_rad_s);
+    y[GAMMA..GAMMA + 4].copy_from_slice(&f.gamma_rad);
+    y[GAMMA_DOT..GAMMA_DOT + 4].copy_from_slice(&f.gamma_dot_rad_s);
+    y
+}
+
+/// The actuator commands of a telemetry frame, as the plant takes them.
+pub fn commands_of(f: &Telemetry) -> Commands {
     let c = &f.commands;
     Commands {
         wheel_torque_n_m: c.wheel_torque_n_m,

@@ -11,7 +11,7 @@ use shared::mode::{CommandOutcome, Event};
 use shared::telemetry::{LoopTiming, Telemetry};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
 use std::time::{Duration, Instant};
 
 /// How the control loop's thread is scheduled (`platform serve --rt-priority N --pin-cpu K`):
@@ -83,12 +83,14 @@ pub struct LoopReport {
 /// At most this many commands go into one tick (a burst waits for the next tick).
 const MAX_COMMANDS_PER_TICK: usize = 16;
 
-/// Runs `ex` at its hardware's period until `stop` is set or the driver fails.
+/// Runs `ex` at its hardware's period until `stop` is set or the driver fails; every frame also
+/// goes to the shadow model's queue, if there is one, without waiting.
 pub fn run<H: Hardware>(
     mut ex: Executive<H>,
     commands: Receiver<Incoming>,
     telemetry: tokio::sync::broadcast::Sender<Arc<Telemetry>>,
     reports: tokio::sync::mpsc::UnboundedSender<LoopReport>,
+    shadow: Option<SyncSender<Arc<Telemetry>>>,
     stop: Arc<AtomicBool>,
 ) -> Result<u64, String> {
     let period = Duration::from_secs_f64(ex.hw.period_s());
@@ -117,7 +119,12 @@ pub fn run<H: Hardware>(
             let outcomes = rep.outcomes.iter().map(|a| (a.seq, a.outcome.clone())).collect();
             let _ = reports.send(LoopReport { t_s: r.telemetry.t_s, outcomes, events: rep.events.clone() });
         }
-        let _ = telemetry.send(Arc::new(r.telemetry));
+        let frame = Arc::new(r.telemetry);
+        if let Some(s) = &shadow {
+            // A full queue drops the frame: the shadow sees the gap and starts afresh.
+            let _ = s.try_send(frame.clone());
+        }
+        let _ = telemetry.send(frame);
         let took = start.elapsed();
         next += period;
         if Instant::now() > next {

@@ -127,6 +127,17 @@ pub struct ServeOptions {
     pub realtime: control_loop::Realtime,
     /// Where `flight` came from, for the session's metadata (`batch::flight_source`).
     pub flight_source: String,
+    /// The reference model run beside the rig (`--model`); `None` runs no shadow.
+    pub shadow: Option<ShadowSetup>,
+}
+
+/// The shadow model of `platform serve` (docs/shadow.md).
+pub struct ShadowSetup {
+    /// What the operator believes the rig is.
+    pub model: RigConfig,
+    /// Its name in shadow frames (the file, or `nominal (assets/iacs.toml)`).
+    pub name: String,
+    pub config: crate::shadow::ShadowConfig,
 }
 
 #[derive(Clone)]
@@ -165,12 +176,14 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let info = SessionInfo::new(id.clone())
         .with_config("rig", &opts.rig)?
         .with_config("flight", &opts.flight_source)?
-        .with_config("kind", &"served")?;
+        .with_config("kind", &"served")?
+        .with_config("shadow_model", &opts.shadow.as_ref().map(|s| (&s.name, &s.model)))?;
     let rc = RecorderConfig::from_toml(RecorderConfig::DEFAULT_TOML).map_err(|e| anyhow!("recorder config: {e}"))?;
     let mut rec = Recorder::create_with(&path, info, &rc)?;
     let channels = Channels::add(&mut rec)?;
     let recorder = RecorderThread::spawn(rec, rc.queue_capacity_records)?;
     let sender = recorder.sender().ok_or_else(|| anyhow!("recorder thread has no sender"))?;
+    let shadow_recorder = (sender.clone(), channels.shadow);
     let sink = SessionSink { sender, channels, blocking: false, derived_every: rc.derived_every_ticks };
     let ex = Executive::new(rig, fsw, Some(sink));
 
@@ -197,6 +210,32 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     );
     hub.reports_dir = opts.reports_dir.clone();
     let hub = Arc::new(hub);
+    let (shadow_tx, shadow_thread) = match opts.shadow {
+        Some(setup) => {
+            let diag = crate::diagnosis::config::DiagnosisConfig::default_config();
+            let spec = crate::diagnosis::library::ModelSpec::from_rig(setup.model);
+            let runner = crate::shadow::ShadowRunner::new(
+                &spec,
+                &setup.name,
+                opts.flight.executive.period_s,
+                &setup.config,
+                &diag,
+            )
+            .map_err(|e| anyhow!(e))?;
+            let (tx, rx) = std::sync::mpsc::sync_channel(setup.config.queue_frames);
+            let out = crate::shadow::thread::ShadowOutputs {
+                clients: hub.broadcast.clone(),
+                recorder: Some(shadow_recorder),
+            };
+            let handle = crate::shadow::thread::spawn(runner, rx, out).context("cannot start the shadow thread")?;
+            println!("shadow model: {}", setup.name);
+            (Some(tx), Some(handle))
+        }
+        None => {
+            drop(shadow_recorder);
+            (None, None)
+        }
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let loop_stop = stop.clone();
     let loop_tel = tel_tx.clone();
@@ -211,7 +250,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             if !ok {
                 return Ok(0);
             }
-            control_loop::run(ex, cmd_rx, loop_tel, rep_tx, loop_stop)
+            control_loop::run(ex, cmd_rx, loop_tel, rep_tx, shadow_tx, loop_stop)
         })
         .context("cannot start the control loop thread")?;
     match ready_rx.recv() {
@@ -300,6 +339,10 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     stop.store(true, Ordering::Relaxed);
     let ticks =
         control.join().map_err(|_| anyhow!("the control loop panicked"))?.map_err(|e| anyhow!("control loop: {e}"))?;
+    // The loop's end closed the shadow's queue; its thread ends and lets go of the recorder.
+    if let Some(h) = shadow_thread {
+        h.join().map_err(|_| anyhow!("the shadow thread panicked"))?;
+    }
     let stats = recorder.close()?;
     // stdout may be a closed pipe by now (a test harness that went away): not worth a panic.
     let _ = writeln!(std::io::stdout(), "stopped after {ticks} ticks; session {} ({} messages)", live, stats.messages);

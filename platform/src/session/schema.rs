@@ -7,6 +7,7 @@ use crate::session::{ChannelId, Recorder, SessionError};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use shared::mode::{Command, CommandOutcome, Event};
+use shared::shadow::ShadowFrame;
 use shared::telemetry::{Telemetry, TruthFrame};
 
 /// A command with its outcome, as recorded.
@@ -30,6 +31,7 @@ pub enum SessionMessage {
     Truth(TruthFrame),
     Command(Box<CommandRecord>),
     Event(Event),
+    Shadow(Box<ShadowFrame>),
 }
 
 /// The session's channels (topics in the MCAP file).
@@ -41,6 +43,8 @@ pub struct Channels {
     pub truth: ChannelId,
     pub commands: ChannelId,
     pub events: ChannelId,
+    /// The live shadow model's frames (`platform serve --model`, docs/shadow.md).
+    pub shadow: ChannelId,
 }
 
 /// The session's topic names.
@@ -51,6 +55,7 @@ pub mod topics {
     pub const TRUTH: &str = "/truth";
     pub const COMMANDS: &str = "/commands";
     pub const EVENTS: &str = "/events";
+    pub const SHADOW: &str = "/shadow";
 }
 
 impl Channels {
@@ -62,6 +67,7 @@ impl Channels {
             truth: rec.add_channel_for::<TruthFrame>(topics::TRUTH)?,
             commands: rec.add_channel_for::<CommandRecord>(topics::COMMANDS)?,
             events: rec.add_channel_for::<Event>(topics::EVENTS)?,
+            shadow: rec.add_channel_for::<ShadowFrame>(topics::SHADOW)?,
         })
     }
 }

@@ -2,6 +2,7 @@
 //! (the JSON Schemas quote the limits).
 
 use crate::mode::{Command, Event, Mode};
+use crate::shadow::ShadowFrame;
 use crate::telemetry::Telemetry;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -254,6 +255,12 @@ pub enum ServerMessage {
         session: String,
         field: String,
         buckets: Vec<Bucket>,
+    },
+    /// The reference model beside the rig (docs/shadow.md), a few times a second; `replay` is
+    /// true for frames recorded in a replayed session.
+    Shadow {
+        replay: bool,
+        frame: Box<ShadowFrame>,
     },
 }
 

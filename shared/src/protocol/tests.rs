@@ -223,6 +223,7 @@ fn server_samples() -> Vec<ServerMessage> {
                 Bucket { t0_s: 0.1, t1_s: 0.2, min: 0.0, max: 0.03, count: 20 },
             ],
         },
+        ServerMessage::Shadow { replay: false, frame: Box::new(shadow_sample()) },
     ];
     for status in
         [AckStatus::Received, AckStatus::Accepted, AckStatus::Rejected, AckStatus::Completed, AckStatus::Failed]
@@ -231,6 +232,36 @@ fn server_samples() -> Vec<ServerMessage> {
         v.push(ServerMessage::Ack { id: 100, status, reason });
     }
     v
+}
+
+/// A shadow frame with every field set (docs/shadow.md).
+fn shadow_sample() -> crate::shadow::ShadowFrame {
+    use crate::channels::N_CH;
+    use crate::shadow::{RegimeShare, ShadowFrame, ShadowSample};
+    let ramp = |k: f64| std::array::from_fn::<f64, N_CH, _>(|c| k * (c as f64 + 1.0) / 7.0);
+    ShadowFrame {
+        t_s: 42.25,
+        model: "nominal (assets/iacs.toml)".into(),
+        revision: 1,
+        window_t0_s: 41.0,
+        measured: ramp(0.01),
+        predicted: ramp(0.011),
+        predicted_q: [0.999, 0.01, -0.02, 0.03],
+        sigma: ramp(1e-4),
+        mean_r2: ramp(1.3),
+        share: ramp(0.02),
+        regimes: vec![RegimeShare {
+            regime: "command_opposes_speed".into(),
+            channel: "wheel_speed_2".into(),
+            share: 0.41,
+            mean_r2: 7.7,
+        }],
+        noise_band_mean_r2: 1.5,
+        horizon_s: 60.0,
+        series: vec![ShadowSample { t_s: 42.2, predicted: ramp(0.012), group_rms: [1.0, 1.1, 2.7, 0.9, 1.2] }],
+        dropped_frames: 3,
+        cpu_fraction: 0.012,
+    }
 }
 
 /// The `const` tags of a tagged enum's schema (`oneOf[*].properties.<tag>.const`).
