@@ -791,4 +791,27 @@ fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
     let last = recorded.last().expect("shadow frames recorded");
     println!("{} shadow frames recorded, the last at t = {:.2} s", recorded.len(), last.t_s);
     assert!(recorded.len() >= 50 && last.mean_r2[GYRO] > band);
+
+    // Replayed by another platform, the recorded shadow comes with the recorded telemetry.
+    let dir = tmp("shadow-cm-replay");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let name = path.file_name().expect("name").to_string_lossy().into_owned();
+    std::fs::copy(&path, dir.join("sessions").join(&name)).expect("copy the session");
+    let q = start_in(dir);
+    let mut c = Client::connect(&q);
+    c.send(json!({"type": "replay_open", "session": name}));
+    c.until(10.0, "the replay state", |v| v["type"] == "replay");
+    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 12.0}}));
+    c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
+    let at_seek = c.until(10.0, "the shadow frame at the seek", |v| v["type"] == "shadow" && v["replay"] == true);
+    let later = c.until(10.0, "a later shadow frame", |v| {
+        v["type"] == "shadow" && v["replay"] == true && v["frame"]["t_s"].as_f64().is_some_and(|t| t > 12.5)
+    });
+    println!(
+        "replayed shadow frames: at the seek to 12 s t = {}, while playing t = {} (gyro_p mean r² {})",
+        at_seek["frame"]["t_s"], later["frame"]["t_s"], later["frame"]["mean_r2"][GYRO]
+    );
+    let t_seek = at_seek["frame"]["t_s"].as_f64().unwrap_or(0.0);
+    assert!((11.7..=12.0).contains(&t_seek), "the frame at or before the seek: {t_seek}");
+    assert!(later["frame"]["mean_r2"][GYRO].as_f64().unwrap_or(0.0) > band);
 }

@@ -191,11 +191,16 @@ impl Client {
                         // The frame at the start comes with the state, so the replay views
                         // never show anything but the recording once it is open.
                         let first = r.current();
-                        self.replay = Some(r.named(session));
+                        let mut r = r.named(session);
+                        let shadow = r.shadow_frames();
+                        self.replay = Some(r);
                         self.replay_state_sent = Instant::now();
                         self.send(state).await;
                         if let Some(f) = first {
                             self.send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).await;
+                        }
+                        for f in shadow {
+                            self.send(ServerMessage::Shadow { replay: true, frame: Box::new(f) }).await;
                         }
                     }
                     Ok(Err(e)) => self.error(format!("replay_open: {e}")).await,
@@ -207,11 +212,15 @@ impl Client {
                 Some(r) => match r.control(&control) {
                     Ok(state) => {
                         self.replay_state_sent = Instant::now();
-                        let shown =
-                            matches!(control, protocol::ReplayAction::Seek { .. }).then(|| r.current()).flatten();
+                        let seek = matches!(control, protocol::ReplayAction::Seek { .. });
+                        let shown = seek.then(|| r.current()).flatten();
+                        let shadow = if seek { r.shadow_frames() } else { Vec::new() };
                         self.send(state).await;
                         if let Some(f) = shown {
                             self.send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) }).await;
+                        }
+                        for f in shadow {
+                            self.send(ServerMessage::Shadow { replay: true, frame: Box::new(f) }).await;
                         }
                     }
                     Err(e) => self.error(format!("replay_control: {e}")).await,
@@ -390,6 +399,9 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                         for f in frames {
                             // A full queue loses a replay frame; the next one shows the position.
                             let _ = c.tx.try_send(ServerMessage::Telemetry { replay: true, frame: Box::new(f) });
+                        }
+                        for f in r.shadow_frames() {
+                            let _ = c.tx.try_send(ServerMessage::Shadow { replay: true, frame: Box::new(f) });
                         }
                     }
                     // Due one tick early, so that no two states are more than the period apart.

@@ -5,6 +5,7 @@ use crate::session::index::SessionIndex;
 use crate::session::replay::ReplayCursor;
 use crate::session::schema::topics;
 use shared::protocol::{Bucket, ReplayAction, ServerMessage};
+use shared::shadow::ShadowFrame;
 use shared::telemetry::Telemetry;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -46,6 +47,9 @@ impl IndexCache {
 pub struct ClientReplay {
     session: String,
     cursor: ReplayCursor,
+    /// Rig time of the last recorded shadow frame sent (`None`: none yet since open or seek);
+    /// sessions recorded without a shadow have no `/shadow` topic and send none.
+    shadow_sent_t: Option<f64>,
 }
 
 impl ClientReplay {
@@ -53,7 +57,7 @@ impl ClientReplay {
     pub fn open(cache: &IndexCache, path: &Path) -> Result<ClientReplay, String> {
         let index = cache.open(path)?;
         let cursor = ReplayCursor::new(index, topics::TELEMETRY).map_err(|e| e.to_string())?;
-        Ok(ClientReplay { session: String::new(), cursor })
+        Ok(ClientReplay { session: String::new(), cursor, shadow_sent_t: None })
     }
 
     pub fn named(mut self, session: String) -> ClientReplay {
@@ -76,7 +80,10 @@ impl ClientReplay {
             ReplayAction::Play => self.cursor.play(),
             ReplayAction::Pause => self.cursor.pause(),
             ReplayAction::Speed { factor } => self.cursor.set_speed(*factor).map_err(|e| e.to_string())?,
-            ReplayAction::Seek { t_s } => self.cursor.seek(*t_s).map_err(|e| e.to_string())?,
+            ReplayAction::Seek { t_s } => {
+                self.cursor.seek(*t_s).map_err(|e| e.to_string())?;
+                self.shadow_sent_t = None;
+            }
         }
         Ok(self.state(&self.session))
     }
@@ -102,6 +109,43 @@ impl ClientReplay {
             Ok(a) => a.frames.iter().filter_map(|f| f.decode().ok()).collect(),
             Err(_) => Vec::new(),
         }
+    }
+}
+
+/// Recorded shadow frames sent per replay step at most (4 Hz recorded: 4 s of rig time).
+const MAX_SHADOW_FRAMES_PER_STEP: usize = 16;
+
+impl ClientReplay {
+    /// The recorded shadow frames (docs/shadow.md) up to the replay position not sent yet: after
+    /// an open or a seek, the one at or before the position; then each one the clock passes.
+    pub fn shadow_frames(&mut self) -> Vec<ShadowFrame> {
+        let index = self.cursor.index().clone();
+        let now = self.cursor.position_s();
+        let frames: Vec<ShadowFrame> = match self.shadow_sent_t {
+            None => index
+                .last_at_or_before(topics::SHADOW, now)
+                .ok()
+                .flatten()
+                .and_then(|f| f.decode().ok())
+                .into_iter()
+                .collect(),
+            // Strictly after the last one sent: a microsecond past it (log times are whole ns).
+            Some(t) if now > t => match index.messages_between(topics::SHADOW, t + 1e-6, now) {
+                Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
+                Err(_) => Vec::new(),
+            },
+            Some(_) => Vec::new(),
+        };
+        let mut frames = frames;
+        // At high replay speeds the newest few (a fast replay thins them as it thins telemetry).
+        frames.drain(..frames.len().saturating_sub(MAX_SHADOW_FRAMES_PER_STEP));
+        if let Some(f) = frames.last() {
+            self.shadow_sent_t = Some(f.t_s);
+        } else if self.shadow_sent_t.is_none() {
+            // Nothing recorded before the position: start from it.
+            self.shadow_sent_t = Some(now);
+        }
+        frames
     }
 }
 
