@@ -231,7 +231,9 @@ impl GroundApp {
             style::placeholder(ui, "no plots chosen (plots…)");
             return;
         }
-        let n = shown.len() as f32 + if self.plot.model { 1.0 } else { 0.0 };
+        // The residual strips while there is a shadow to show (else the summary says why not).
+        let model = self.plot.model && self.session.store().shown_shadow().latest.is_some();
+        let n = shown.len() as f32 + if model { 1.0 } else { 0.0 };
         let min_h = if self.plot.large { LARGE_PLOT_H } else { MIN_PLOT_H };
         let header_h = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
         let h = ((ui.available_height() - n * (header_h + 2.0 * ui.spacing().item_spacing.y)) / n).max(min_h);
@@ -241,7 +243,6 @@ impl GroundApp {
         let gap_s = MIN_GAP_S.max(3.0 * bucket_s);
         let link = egui::Id::unique("iacs_time_cursor");
         let mut stats = Vec::new();
-        let model = self.plot.model;
         egui::ScrollArea::vertical().id_salt("plots_scroll").show(ui, |ui| {
             if model {
                 let (st, rect) = residual_plot(ui, self.session.store().shown_shadow(), [t0, t_end], h, gap_s);

@@ -16,5 +16,6 @@
 
 mod commands;
 mod fixtures;
+mod model;
 mod panels;
 mod replay;

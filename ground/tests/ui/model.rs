@@ -1,0 +1,106 @@
+//! "Model vs rig": the shadow model's frames beside the live telemetry, as the platform sends
+//! them (docs/shadow.md): the summary naming the channel and regime that carry the gap, the
+//! residual strips, the model's predictions dashed over the measured traces, the toggle.
+
+use super::fixtures::*;
+use shared::channels::{GROUPS, N_CH, WHEEL};
+use shared::shadow::{RegimeShare, ShadowFrame, ShadowSample};
+
+/// A shadow frame at rig time `t` whose model predicts each wheel 30 rpm slower than `frame`
+/// measures, the gap on wheel speed 2.
+fn shadow(t: f64) -> ShadowFrame {
+    let f = frame((t / 0.05).round() as u64);
+    let mut measured = [0.0; N_CH];
+    measured[..3].copy_from_slice(&f.attitude_dmu.omega_rad_s);
+    measured[3..6].copy_from_slice(&f.attitude_dmu.euler_rad);
+    measured[6..10].copy_from_slice(&f.wheel_speed_rad_s);
+    measured[10..14].copy_from_slice(&f.gamma_rad);
+    let mut predicted = measured;
+    for p in &mut predicted[WHEEL..WHEEL + 4] {
+        *p -= 3.14;
+    }
+    let mut mean_r2 = [1.0; N_CH];
+    mean_r2[WHEEL + 1] = 7.7;
+    let mut share = [0.0; N_CH];
+    share[WHEEL + 1] = 0.62;
+    share[WHEEL] = 0.2;
+    let series = (0..3)
+        .map(|k| ShadowSample {
+            t_s: t - 0.2 + 0.1 * k as f64,
+            predicted,
+            group_rms: std::array::from_fn(|g| if GROUPS[g].0 == "wheel speed" { 2.6 } else { 1.0 }),
+        })
+        .collect();
+    ShadowFrame {
+        t_s: t,
+        model: "nominal (assets/iacs.toml)".into(),
+        revision: 0,
+        window_t0_s: t - 1.0,
+        measured,
+        predicted,
+        predicted_q: f.attitude.q,
+        sigma: [1e-3; N_CH],
+        mean_r2,
+        share,
+        regimes: vec![RegimeShare {
+            regime: "command_opposes_speed".into(),
+            channel: "wheel_speed_2".into(),
+            share: 0.41,
+            mean_r2: 9.3,
+        }],
+        noise_band_mean_r2: 1.5,
+        horizon_s: 20.0,
+        series,
+        dropped_frames: 0,
+        cpu_fraction: 0.004,
+    }
+}
+
+#[test]
+fn model_vs_rig_names_the_gap_and_draws_the_model_over_the_rig() {
+    let mut app = fed_app(400);
+    for k in 1..=80 {
+        app.apply(ServerMessage::Shadow { replay: false, frame: Box::new(shadow(k as f64 * 0.25)) });
+    }
+    let mut h = harness(app);
+    h.run();
+    let summary = h.get_by_label_contains("gap in wheel_speed_2");
+    let text = text_of(&summary);
+    println!("summary: {text}");
+    assert!(text.contains("62 %") && text.contains("command_opposes_speed / wheel_speed_2"));
+    let stats = h.state().plot_stats().to_vec();
+    let stat = |slug: &str| stats.iter().find(|s| s.slug == slug).cloned().expect(slug);
+    let residual = stat("model_residual");
+    let wheels = stat("wheel_speed");
+    println!(
+        "residual strips: {} points over {:?}..{:?}; wheel speed: {} measured, {} model points",
+        residual.points, residual.t_min, residual.t_max, wheels.points, wheels.model_points
+    );
+    assert!(residual.points >= 5 * 200, "five strips of 240 samples each");
+    assert!(wheels.model_points >= 4 * 200, "four dashed wheel lines");
+    assert_eq!(stat("tilt").model_points, 0, "the shadow does not model the tilt plot");
+    snapshot(&mut h, "ui_model", "Model vs rig: gap on wheel speed 2, dashed model lines, residual strips");
+    // The toggle takes it all away.
+    h.get_by_label("Model vs rig").click();
+    h.run();
+    assert!(h.query_by_label_contains("gap in wheel_speed_2").is_none());
+    let stats = h.state().plot_stats().to_vec();
+    assert!(stats.iter().all(|s| s.slug != "model_residual" && s.model_points == 0));
+}
+
+/// A model within the noise band says so; replay frames of the shadow do not show live.
+#[test]
+fn a_model_inside_the_noise_band_says_so_and_replayed_frames_stay_out_of_live() {
+    let mut app = fed_app(100);
+    let mut f = shadow(5.0);
+    f.mean_r2 = [1.1; N_CH];
+    app.apply(ServerMessage::Shadow { replay: true, frame: Box::new(shadow(4.0)) });
+    let mut h = harness(app);
+    h.run();
+    assert!(h.query_by_label_contains("gap in").is_none(), "a replayed frame is not the live shadow");
+    h.state_mut().apply(ServerMessage::Shadow { replay: false, frame: Box::new(f) });
+    h.run();
+    let t = text_of(&h.get_by_label_contains("every channel within the noise band"));
+    println!("{t}");
+    assert!(t.contains("1.10"));
+}
