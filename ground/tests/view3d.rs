@@ -411,3 +411,30 @@ fn drawn_geometry_matches_the_rig_configuration() {
     assert_eq!(scene.tilt_limit_deg, tilt);
     assert!(close(scene.lamp_direction_inertial, lamp));
 }
+
+/// The shadow model's ghost: drawn at its attitude as a see-through shell and axes in its own
+/// colour; at the platform's own attitude only the shell shows; none without a model.
+#[test]
+fn the_model_ghost_shows_where_the_model_points() {
+    let Some(mut o) = offscreen() else { return };
+    let cam = OrbitCamera::default();
+    let plain = o.render(&level(), &cam, W, H).expect("frame");
+    let phi = 10f64.to_radians();
+    let ghost_q = [(0.5 * phi).cos(), (0.5 * phi).sin(), 0.0, 0.0];
+    let ghosted = o.render(&level().with_ghost(Some(ghost_q)), &cam, W, H).expect("frame");
+    let same = o.render(&level().with_ghost(Some(level().q)), &cam, W, H).expect("frame");
+    let n = (W * H) as f64;
+    let by_ghost = differing(&plain, &ghosted, PIXEL_THRESHOLD) as f64 / n;
+    let by_shell = differing(&plain, &same, PIXEL_THRESHOLD) as f64 / n;
+    let by_turn = differing(&same, &ghosted, PIXEL_THRESHOLD) as f64 / n;
+    println!(
+        "a ghost rolled 10°: {:.2} % of pixels change; a ghost at the platform's attitude {:.2} %; between the two {:.2} %",
+        100.0 * by_ghost,
+        100.0 * by_shell,
+        100.0 * by_turn
+    );
+    assert!(by_ghost > 0.01 && by_turn > 0.005, "the ghost's turn shows");
+    let none = o.render(&level().with_ghost(Some([f64::NAN; 4])), &cam, W, H).expect("frame");
+    assert_eq!(differing(&plain, &none, 0), 0, "a bad quaternion draws no ghost");
+    check_snapshot("view3d_ghost", &ghosted, W, H);
+}
