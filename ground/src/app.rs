@@ -332,6 +332,17 @@ impl GroundApp {
             "history": store.history.len(),
             "dropped": store.dropped_frames,
             "pending_confirmation": self.pending.as_ref().map(|p| p.what.clone()),
+            "model": self.plot.model.then(|| {
+                let v = store.shown_shadow();
+                model_view::gap_now(v).map(|(summary, gap)| {
+                    serde_json::json!({
+                        "summary": summary,
+                        "gap": gap,
+                        "t_s": v.latest.as_ref().map(|f| f.t_s),
+                        "ghost_gain": self.plot.ghost_gain,
+                    })
+                })
+            }).flatten(),
         })
     }
 

@@ -182,7 +182,9 @@ try {
   // Plots drawn now: none blank, none with a line step longer than `maxStep` seconds, every
   // one holding data within `around` seconds before `t`.
   function plotsShow(s, t, around, maxStep) {
-    const bad = s.plots.filter((p) => p.points < 20 || p.max_step_s > maxStep || p.t_max === null
+    // The model's residual strips are checked on their own (the shadow runs a fraction of a
+    // second behind the rig: a window starts when the readings around its start are in).
+    const bad = s.plots.filter((p) => p.slug !== "model_residual").filter((p) => p.points < 20 || p.max_step_s > maxStep || p.t_max === null
       || p.t_max < t - 0.5 || p.t_min > t - around);
     return { ok: s.plots.length > 0 && bad.length === 0, bad };
   }
@@ -242,6 +244,15 @@ try {
     await shot(mode);
   }
   figure(`modes the platform went through: ${modesSeen.join(" → ")}`);
+
+  // Model vs rig: the platform's shadow of the nominal model beside this (nominal) rig.
+  const mv = await waitState((s) => s.model && s.model.t_s > 10
+    && s.plots.some((p) => p.slug === "model_residual" && p.points > 50), 30, "model vs rig shown");
+  const res = mv.plots.find((p) => p.slug === "model_residual");
+  const att = mv.plots.find((p) => p.slug === "attitude");
+  figure(`model vs rig: "${mv.model.summary}"; residual strips ${res.points} points up to ${res.t_max?.toFixed(1)} s (rig ${mv.live.t_s.toFixed(1)} s); attitude plot ${att.model_points} dashed model points`);
+  check(att.model_points > 50 && mv.live.t_s - res.t_max < 2, "the model's residual strips and dashed predictions are drawn, under 2 s behind the rig");
+  await shot("model-vs-rig");
 
   // A gain change the platform flies (RW mode), read back from telemetry.
   await typeInto("gain_gp_x", "5.5");
