@@ -184,12 +184,18 @@ enum Command {
         /// CPU to pin the served platform's control loop to (--link, --soak).
         #[arg(long)]
         pin_cpu: Option<usize>,
+        /// Serve without the shadow model (--link, --soak), to compare the loop's timing.
+        #[arg(long)]
+        no_shadow: bool,
     },
 }
 
 /// `platform serve`'s scheduling flags, for the benchmarks that start one.
-fn serve_args(rt_priority: Option<i32>, pin_cpu: Option<usize>) -> Vec<String> {
+fn serve_args(rt_priority: Option<i32>, pin_cpu: Option<usize>, no_shadow: bool) -> Vec<String> {
     let mut a = Vec::new();
+    if no_shadow {
+        a.push("--no-shadow".to_string());
+    }
     if let Some(p) = rt_priority {
         a.extend(["--rt-priority".to_string(), p.to_string()]);
     }
@@ -381,20 +387,20 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench { recorder: true, .. } => Ok(platform::bench::recorder::run()?),
         Command::Bench { sessions: true, .. } => platform::bench::session::run(),
         Command::Bench { downloads: Some(clients), config, .. } => platform::bench::downloads::run(&config, clients),
-        Command::Bench { soak: Some(seconds), config, rt_priority, pin_cpu, .. } => {
+        Command::Bench { soak: Some(seconds), config, rt_priority, pin_cpu, no_shadow, .. } => {
             platform::bench::soak::run(&platform::bench::soak::SoakBench {
                 config,
                 seconds,
-                serve_args: serve_args(rt_priority, pin_cpu),
+                serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
             })
         }
-        Command::Bench { link: true, config, seconds, viewers, rate, rt_priority, pin_cpu, .. } => {
+        Command::Bench { link: true, config, seconds, viewers, rate, rt_priority, pin_cpu, no_shadow, .. } => {
             platform::bench::link::run(&platform::bench::link::LinkBench {
                 config,
                 viewers,
                 rate_hz: rate,
                 seconds,
-                serve_args: serve_args(rt_priority, pin_cpu),
+                serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
             })
         }
         Command::Bench { closed_loop: true, config, seconds, .. } => {

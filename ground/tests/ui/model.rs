@@ -6,7 +6,7 @@ use super::fixtures::*;
 use shared::channels::{GROUPS, N_CH, WHEEL};
 use shared::shadow::{RegimeShare, ShadowFrame, ShadowSample};
 
-/// A shadow frame at rig time `t` whose model predicts each wheel 30 rpm slower than `frame`
+/// A shadow frame at rig time `t` whose model predicts each wheel 30 rpm (3.1 rad/s) slower than `frame`
 /// measures, the gap on wheel speed 2.
 fn shadow(t: f64) -> ShadowFrame {
     let f = frame((t / 0.05).round() as u64);
@@ -17,7 +17,7 @@ fn shadow(t: f64) -> ShadowFrame {
     measured[10..14].copy_from_slice(&f.gamma_rad);
     let mut predicted = measured;
     for p in &mut predicted[WHEEL..WHEEL + 4] {
-        *p -= 3.14;
+        *p -= 30.0 * shared::units::RPM_TO_RAD_S;
     }
     let mut mean_r2 = [1.0; N_CH];
     mean_r2[WHEEL + 1] = 7.7;

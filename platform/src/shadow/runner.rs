@@ -164,11 +164,11 @@ impl ShadowRunner {
 
     /// Takes the rig's next frame; returns a shadow frame when one is due.
     pub fn push(&mut self, f: &Telemetry) -> Option<ShadowFrame> {
-        if let Some(last) = self.rows.back().map(|_| self.base + self.rows.len() as u64 - 1) {
-            if f.seq != last + 1 {
-                self.dropped += f.seq.saturating_sub(last + 1);
-                self.restart();
-            }
+        if let Some(last) = self.rows.back().map(|_| self.newest())
+            && f.seq != last + 1
+        {
+            self.dropped += f.seq.saturating_sub(last + 1);
+            self.restart();
         }
         if self.rows.is_empty() {
             self.base = f.seq;
