@@ -222,6 +222,8 @@ pub struct Store {
     /// Frames the platform said this client missed.
     pub dropped_frames: u64,
     pub frames: u64,
+    /// The last diagnosis the platform ran or runs (`diagnose` over the link).
+    pub diagnosis: Option<shared::protocol::DiagnosisStatus>,
     /// The shadow model beside the live rig, and the replay's recorded one.
     pub shadow: ShadowView,
     pub replay_shadow: ShadowView,
@@ -519,6 +521,7 @@ impl Store {
                 self.apply_range(&session, &field, &buckets);
                 self.ranges.insert(field, buckets);
             }
+            ServerMessage::Diagnosis { status } => self.diagnosis = Some(status),
             ServerMessage::Shadow { replay, frame } => {
                 if !replay {
                     self.shadow.push(*frame);

@@ -325,11 +325,19 @@ fn run(cli: Cli) -> Result<()> {
                     Some(p) => platform::shadow::ShadowConfig::load(p)?,
                     None => platform::shadow::ShadowConfig::default_config(),
                 };
-                let (model, name) = match &model {
-                    Some(p) => (platform::sim::config::RigConfig::load(p)?, p.display().to_string()),
-                    None => (platform::sim::config::RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string()),
+                let (model, name, toml) = match &model {
+                    Some(p) => (
+                        platform::sim::config::RigConfig::load(p)?,
+                        p.display().to_string(),
+                        std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", p.display()))?,
+                    ),
+                    None => (
+                        platform::sim::config::RigConfig::default_rig(),
+                        "nominal (assets/iacs.toml)".to_string(),
+                        platform::sim::config::RigConfig::DEFAULT_TOML.to_string(),
+                    ),
                 };
-                Some(platform::link::ShadowSetup { model, name, config })
+                Some(platform::link::ShadowSetup { model, name, toml, config })
             };
             platform::link::serve(platform::link::ServeOptions {
                 shadow,

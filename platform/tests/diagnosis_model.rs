@@ -79,7 +79,7 @@ fn too_little_data_is_said_and_nothing_insignificant_is_accepted() {
     let train =
         vec![platform::diagnosis::gap_bench::record(&rig, &flight, 11, 12, 10.0, "short-train").expect("record")];
     let hold = vec![platform::diagnosis::gap_bench::record(&rig, &flight, 13, 14, 10.0, "short-hold").expect("record")];
-    let out = platform::diagnosis::diagnose(&train, &hold, &reference, "nominal", &cfg, &|_| {}).expect("diagnose");
+    let out = platform::diagnosis::diagnose(&train, &hold, &reference, "nominal", &cfg, &|_| Ok(())).expect("diagnose");
     let d = &out.diagnosis;
     println!("warnings: {:#?}", d.warnings);
     println!("accepted: {:?}", d.accepted.iter().map(|a| (&a.label, &a.interval)).collect::<Vec<_>>());
@@ -108,7 +108,8 @@ fn friction_hump_is_seen_as_a_curve_and_named_as_friction() {
         .iter()
         .map(|s| platform::diagnosis::gap_bench::record(&sc.rig, &flight, *s, s + 100, 100.0, "hold").expect("record"))
         .collect();
-    let out = platform::diagnosis::diagnose(&train, &hold, &sc.reference, "nominal", &cfg, &|_| {}).expect("diagnose");
+    let out =
+        platform::diagnosis::diagnose(&train, &hold, &sc.reference, "nominal", &cfg, &|_| Ok(())).expect("diagnose");
     let d = &out.diagnosis;
     let found: Vec<&str> = d.accepted.iter().map(|a| a.label.as_str()).collect();
     println!("found {found:?}: {:?}", d.accepted.first().map(|a| &a.advice));

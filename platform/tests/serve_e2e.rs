@@ -815,3 +815,77 @@ fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
     assert!((11.7..=12.0).contains(&t_seek), "the frame at or before the seek: {t_seek}");
     assert!(later["frame"]["mean_r2"][GYRO].as_f64().unwrap_or(0.0) > band);
 }
+
+/// Diagnose and Apply through the protocol: the rig's centre of mass is off as in the test
+/// above; a viewer may not diagnose; the operator diagnoses the live rig's last 50 s; the
+/// diagnosis names the centre-of-mass offset; applying its corrected model takes the live
+/// residual back towards the noise on data the fit never saw.
+#[test]
+fn diagnose_and_apply_over_the_link_close_the_gap() {
+    use shared::channels::GYRO;
+    let nominal = include_str!("../../assets/iacs.toml");
+    let rig = nominal.replace("cm_offset_m = [0.00001, -0.00001, 0.0001]", "cm_offset_m = [0.00003, -0.00003, 0.0001]");
+    let p = start_shadow("shadow-diagnose", &rig);
+    let mut viewer = Client::connect(&p);
+    viewer.send(json!({"type": "diagnose", "span": {"source": "live", "last_s": 50.0}}));
+    let e = viewer.error();
+    println!("viewer: {e}");
+    assert!(e.contains("viewers cannot start a diagnosis"));
+    let mut c = Client::connect(&p);
+    c.operator(&p);
+    c.send(json!({"type": "apply_model"}));
+    let e = c.error();
+    println!("apply before any diagnosis: {e}");
+    assert!(e.contains("no finished diagnosis"));
+    c.send(json!({"type": "diagnose", "span": {"source": "live", "last_s": 10.0}}));
+    let e = c.error();
+    println!("too short: {e}");
+    assert!(e.contains("span.last_s must be within 50"));
+    // 50 s after the estimator's first 5 s.
+    c.until(90.0, "rig time 57 s", |v| {
+        v["type"] == "telemetry" && v["frame"]["t_s"].as_f64().is_some_and(|t| t > 57.0)
+    });
+    let before = c.until(10.0, "a shadow frame", |v| v["type"] == "shadow")["frame"].clone();
+    c.send(json!({"type": "diagnose", "span": {"source": "live", "last_s": 50.0}, "split": "interleaved"}));
+    c.until(10.0, "diagnosis running", |v| v["type"] == "diagnosis" && v["status"]["state"] == "running");
+    c.send(json!({"type": "diagnose", "span": {"source": "live", "last_s": 50.0}}));
+    let e = c.until(10.0, "the second diagnose refused", |v| v["type"] == "error")["reason"].clone();
+    println!("second diagnose: {e}");
+    assert!(e.as_str().unwrap_or_default().contains("is running"));
+    let done = c.until(120.0, "diagnosis finished", |v| v["type"] == "diagnosis" && v["status"]["state"] != "running")
+        ["status"]
+        .clone();
+    println!("diagnosis: {}", serde_json::to_string_pretty(&done).unwrap_or_default());
+    assert_eq!(done["state"], "done", "{}", done["stage"]);
+    let labels: Vec<&str> =
+        done["result"]["accepted"].as_array().expect("accepted").iter().filter_map(|a| a["label"].as_str()).collect();
+    assert!(labels.iter().any(|l| l.starts_with("cm_offset")), "the diagnosis names the centre of mass: {labels:?}");
+    let report = done["result"]["report_url"].as_str().expect("report");
+    let (status, _, body) = http(p.port, "GET", report, &[]);
+    assert!(status.contains("200") && body.len() > 1000, "report served: {status}");
+    // Apply: the shadow runs the corrected model from now on; its shares start afresh.
+    c.send(json!({"type": "apply_model"}));
+    let applied = c.until(10.0, "the apply event", |v| {
+        v["type"] == "event" && v["event"]["message"].as_str().is_some_and(|m| m.contains("shadow model applied"))
+    });
+    println!("{}", applied["event"]["message"]);
+    let after = c.until(60.0, "a shadow frame of the corrected model over 15 s", |v| {
+        v["type"] == "shadow"
+            && v["frame"]["revision"] == 1
+            && v["frame"]["horizon_s"].as_f64().is_some_and(|h| h >= 15.0)
+    })["frame"]
+        .clone();
+    let excess = |f: &Value| (0..2).map(|k| mean_r2(f, GYRO + k) - 1.0).sum::<f64>();
+    let (b, a) = (excess(&before), excess(&after));
+    println!(
+        "gyro p + q mean r² excess over the noise: {b:.2} before (model {}), {a:.2} after (model {}): {:.1} % of it gone",
+        before["model"],
+        after["model"],
+        100.0 * (b - a) / b
+    );
+    assert!(b > 5.0 && (b - a) >= 0.8 * b, "Apply takes at least 80 % of the excess away");
+    let (status, headers, body) = http(p.port, "GET", "/api/model.toml", &[]);
+    let text = String::from_utf8_lossy(&body);
+    println!("GET /api/model.toml: {status}, {:?}, {} bytes", header(&headers, "content-disposition"), body.len());
+    assert!(status.contains("200") && text.contains("diagnose: cm_offset") && text.contains("cm_offset_m"));
+}

@@ -86,6 +86,7 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         if let Some(b) = &bar {
             b.set_message(m.to_string());
         }
+        Ok(())
     };
     let out = super::diagnose(&train, &holdout, &reference, &name, &cfg, &progress)?;
     if let Some(b) = &bar {

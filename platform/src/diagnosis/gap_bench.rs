@@ -398,7 +398,7 @@ pub fn score_recordings(
     dump: Option<&Path>,
 ) -> Result<RunResult> {
     let started = Instant::now();
-    let out = super::diagnose(train, holdout, &sc.reference, "gap-bench reference", cfg, &|_| {})?;
+    let out = super::diagnose(train, holdout, &sc.reference, "gap-bench reference", cfg, &|_| Ok(()))?;
     let diagnose_s = started.elapsed().as_secs_f64();
     if let Some(dir) = dump {
         std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;

@@ -21,6 +21,7 @@ pub mod log;
 pub mod report;
 pub mod sanity;
 pub mod search;
+pub mod split;
 pub mod where_table;
 pub mod write_model;
 
@@ -85,6 +86,9 @@ pub struct RunInfo {
     pub threads: usize,
 }
 
+/// Told what the diagnosis is doing as it goes; an error (a cancel) stops it with that error.
+pub type Progress<'a> = &'a dyn Fn(&str) -> Result<()>;
+
 /// Everything `platform diagnose` finds (the `--json` document).
 #[derive(Debug, Clone, Serialize)]
 pub struct Diagnosis {
@@ -127,7 +131,7 @@ pub fn diagnose(
     reference: &ModelSpec,
     reference_name: &str,
     cfg: &DiagnosisConfig,
-    progress: &dyn Fn(&str),
+    progress: Progress,
 ) -> Result<Outcome> {
     let started = Instant::now();
     if train.is_empty() {
@@ -163,7 +167,7 @@ pub fn diagnose(
     warnings.extend(evidence_warnings(train, &train_ds, &hold_ds, cfg));
     let found = search::search(&train_ds, &hold_ds, reference, cfg, progress)?;
     let augmented = search::build_model(reference, &found.accepted);
-    progress("where-table");
+    progress("where-table")?;
     let ref_p = Prepared::new(reference).map_err(|e| anyhow!("reference model: {e}"))?;
     let aug_p = Prepared::new(&augmented).map_err(|e| anyhow!("augmented model: {e}"))?;
     let flags: Vec<_> = holdout.iter().map(|l| where_table::regime_flags(l, &cfg.regimes)).collect();
@@ -171,7 +175,7 @@ pub fn diagnose(
         where_table::where_table("reference", &ref_p, &hold_ds, &flags),
         where_table::where_table("augmented", &aug_p, &hold_ds, &flags),
     ];
-    progress("achievable floor (bootstrap)");
+    progress("achievable floor (bootstrap)")?;
     let (floor, floor_se) = hold_ds.bootstrap_floor(&aug_p, cfg.floor.draws);
     let hs = &found.holdout_stats;
     let how_far = how_far(hs, &floor, floor_se, cfg);
@@ -200,7 +204,7 @@ pub fn diagnose(
             }
         })
         .collect();
-    progress("friction curves");
+    progress("friction curves")?;
     let friction_curves = [("reference", &ref_p), ("corrected", &aug_p)]
         .into_iter()
         .flat_map(|(n, p)| friction_curve::friction_curves(n, p, &train_ds, &reference.rig, &cfg.friction_curve))

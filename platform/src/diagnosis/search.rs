@@ -20,6 +20,7 @@
 //! winner's held-out improvement), it is reported beside the winner with its own evidence.
 //! The search stops when no candidate passes, or after `accept.max_effects` changes.
 
+use super::Progress;
 use super::change::{Change, Kind, Spec};
 use super::config::DiagnosisConfig;
 use super::evaluate::{Dataset, Prepared, Stats};
@@ -243,13 +244,14 @@ struct Fitted {
     hold: Vec<Stats>,
 }
 
-/// Runs the search. `progress(message)` is called as it goes.
+/// Runs the search. `progress(message)` is called as it goes; an error from it (a cancel) ends
+/// the search with that error.
 pub fn search(
     train: &Dataset,
     holdout: &Dataset,
     reference: &ModelSpec,
     cfg: &DiagnosisConfig,
-    progress: &dyn Fn(&str),
+    progress: Progress,
 ) -> Result<SearchResult> {
     let prep = |m: &ModelSpec| Prepared::new(m).map_err(|e| anyhow!("model: {e}"));
     let mut accepted: Vec<Applied> = Vec::new();
@@ -272,7 +274,7 @@ pub fn search(
         // Screening: one damped Gauss–Newton step for each candidate, the accepted ones held.
         let mut screened: Vec<(Change, Vec<f64>, Stats)> = Vec::new();
         for (i, &c) in pool.iter().enumerate() {
-            progress(&format!("round {round}: screening {} ({}/{})", c.label(), i + 1, pool.len()));
+            progress(&format!("round {round}: screening {} ({}/{})", c.label(), i + 1, pool.len()))?;
             let specs = c.specs(&cfg.library, reference);
             let acc = accepted.clone();
             let build = move |p: &[f64]| {
@@ -333,7 +335,7 @@ pub fn search(
                 round_scores.push(score);
                 continue;
             }
-            progress(&format!("round {round}: fitting {}", c.label()));
+            progress(&format!("round {round}: fitting {}", c.label()))?;
             let mine = Applied { change: *c, params: p.clone(), held: vec![false; p.len()] };
             let mut blocks = accepted.clone();
             blocks.push(mine);

@@ -6,7 +6,7 @@ use super::hub::Hub;
 use super::sessions;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
 use futures_util::{SinkExt, StreamExt};
-use shared::mode::Command;
+use shared::mode::{Command, EventKind};
 use shared::protocol::{self, ClientMessage, PROTOCOL_VERSION, Role, ServerMessage};
 use std::sync::Arc;
 use std::time::Instant;
@@ -234,6 +234,35 @@ impl Client {
                     self.send(self.hello()).await;
                 }
             }
+            ClientMessage::Diagnose { span, split } => {
+                if self.role != Role::Operator {
+                    self.error(
+                        "diagnose: viewers cannot start a diagnosis; authenticate with the operator token first",
+                    )
+                    .await;
+                } else if let Err(e) = super::diagnose::start(&self.hub, &self.name, span, split) {
+                    self.error(e).await;
+                }
+            }
+            ClientMessage::DiagnoseCancel => {
+                if self.role != Role::Operator {
+                    self.error("diagnose_cancel: viewers cannot cancel a diagnosis; authenticate first").await;
+                } else if let Err(e) = self.hub.diagnoses.cancel() {
+                    self.error(e).await;
+                }
+            }
+            ClientMessage::ApplyModel => {
+                if self.role != Role::Operator {
+                    self.error("apply_model: viewers cannot change the shadow's model; authenticate first").await;
+                } else {
+                    match self.hub.diagnoses.apply() {
+                        Ok(name) => {
+                            self.hub.event(EventKind::Info, format!("shadow model applied by {}: {name}", self.name))
+                        }
+                        Err(e) => self.error(e).await,
+                    }
+                }
+            }
             ClientMessage::RangeQuery { session, field, t0_s, t1_s, buckets, fields } => {
                 let Some(path) = sessions::resolve(&self.hub.sessions_dir, &session) else {
                     self.error(format!("range_query: no session named `{session}` (send list_sessions)")).await;
@@ -308,6 +337,10 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
         replay_state_sent: Instant::now(),
     };
     c.send(c.hello()).await;
+    // A diagnosis started or finished before this client came.
+    if let Some(status) = hub.diagnoses.last() {
+        c.send(ServerMessage::Diagnosis { status }).await;
+    }
     let mut tel = hub.telemetry.subscribe();
     let mut events = hub.broadcast.subscribe();
     let mut bucket = Bucket {

@@ -78,6 +78,8 @@ pub struct Hub {
     pub indexes: super::replay::IndexCache,
     /// Events and authority changes, to every client.
     pub broadcast: broadcast::Sender<ServerMessage>,
+    /// Diagnose and Apply over the link, and the shadow's model.
+    pub diagnoses: super::diagnose::Diagnoses,
     commands: std::sync::mpsc::SyncSender<Incoming>,
     next_client: AtomicU64,
     state: Mutex<State>,
@@ -111,6 +113,7 @@ impl Hub {
             telemetry,
             indexes: super::replay::IndexCache::default(),
             broadcast,
+            diagnoses: super::diagnose::Diagnoses::default(),
             commands,
             next_client: AtomicU64::new(1),
             state: Mutex::new(State {
@@ -215,7 +218,8 @@ impl Hub {
         Ok(())
     }
 
-    fn event(&self, kind: EventKind, message: String) {
+    /// Tells every client of a link event (not recorded: the session has the loop's own).
+    pub fn event(&self, kind: EventKind, message: String) {
         let t_s = self.latest().map_or(0.0, |t| t.t_s);
         let _ = self.broadcast.send(ServerMessage::Event { event: Event { t_s, kind, message } });
     }

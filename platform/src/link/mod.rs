@@ -6,6 +6,7 @@
 pub mod auth;
 pub mod client;
 pub mod control_loop;
+pub mod diagnose;
 pub mod files;
 pub mod hub;
 pub mod replay;
@@ -137,6 +138,8 @@ pub struct ShadowSetup {
     pub model: RigConfig,
     /// Its name in shadow frames (the file, or `nominal (assets/iacs.toml)`).
     pub name: String,
+    /// Its TOML text (the reference a diagnosis corrects, and what `/api/model.toml` gives).
+    pub toml: String,
     pub config: crate::shadow::ShadowConfig,
 }
 
@@ -183,7 +186,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let channels = Channels::add(&mut rec)?;
     let recorder = RecorderThread::spawn(rec, rc.queue_capacity_records)?;
     let sender = recorder.sender().ok_or_else(|| anyhow!("recorder thread has no sender"))?;
-    let shadow_recorder = (sender.clone(), channels.shadow);
+    let shadow_recorder = (sender.clone(), channels.shadow, channels.shadow_models);
     let sink = SessionSink { sender, channels, blocking: false, derived_every: rc.derived_every_ticks };
     let ex = Executive::new(rig, fsw, Some(sink));
 
@@ -209,6 +212,11 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         cmd_tx,
     );
     hub.reports_dir = opts.reports_dir.clone();
+    let (model_tx, model_rx) = std::sync::mpsc::channel();
+    if let Some(setup) = &opts.shadow {
+        let file = diagnose::ModelFile { rig: setup.model.clone(), name: setup.name.clone(), toml: setup.toml.clone() };
+        hub.diagnoses = diagnose::Diagnoses::new(Some(file), Some(model_tx));
+    }
     let hub = Arc::new(hub);
     let (shadow_tx, shadow_thread) = match opts.shadow {
         Some(setup) => {
@@ -226,6 +234,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             let out = crate::shadow::thread::ShadowOutputs {
                 clients: hub.broadcast.clone(),
                 recorder: Some(shadow_recorder),
+                models: model_rx,
             };
             let handle = crate::shadow::thread::spawn(runner, rx, out).context("cannot start the shadow thread")?;
             println!("shadow model: {}", setup.name);
@@ -291,6 +300,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             .route("/api/sessions", get(api_sessions))
             .route("/sessions/{name}", get(session_file).options(|| async { files::preflight() }))
             .route("/api/reports", get(api_reports))
+            .route("/api/model.toml", get(api_model))
             .route("/reports/{name}/{file}", get(report_file))
             .route("/favicon.ico", get(favicon));
         // The ground station's files from `--web DIR` (no path outside it: ServeDir refuses `..`),
@@ -387,6 +397,32 @@ async fn api_reports(State(s): State<AppState>) -> Response {
         Ok(Err(e)) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
         Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
     }
+}
+
+/// The model the shadow runs now, as TOML (after `apply_model`, the corrected one).
+async fn api_model(State(s): State<AppState>) -> Response {
+    match s.hub.diagnoses.model_toml() {
+        Some((name, text)) => {
+            let file = format!("attachment; filename=\"{}\"", model_file_name(&name));
+            ([(header::CONTENT_TYPE, "application/toml".to_string()), (header::CONTENT_DISPOSITION, file)], text)
+                .into_response()
+        }
+        None => (StatusCode::NOT_FOUND, "no shadow model: the platform was started with --no-shadow").into_response(),
+    }
+}
+
+/// A download's file name for a model called `name`: its letters and digits, `.toml`.
+fn model_file_name(name: &str) -> String {
+    let mut stem = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() || c == '-' {
+            stem.push(c);
+        } else if !stem.is_empty() && !stem.ends_with('_') {
+            stem.push('_');
+        }
+    }
+    let stem: String = stem.trim_end_matches('_').chars().take(80).collect();
+    format!("{}.toml", if stem.is_empty() { "model" } else { &stem })
 }
 
 async fn report_file(

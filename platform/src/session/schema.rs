@@ -32,6 +32,7 @@ pub enum SessionMessage {
     Command(Box<CommandRecord>),
     Event(Event),
     Shadow(Box<ShadowFrame>),
+    ShadowModel(Box<ShadowModelRecord>),
 }
 
 /// The session's channels (topics in the MCAP file).
@@ -45,6 +46,19 @@ pub struct Channels {
     pub events: ChannelId,
     /// The live shadow model's frames (`platform serve --model`, docs/shadow.md).
     pub shadow: ChannelId,
+    /// Each model the shadow was given after the first (`apply_model`), as TOML.
+    pub shadow_models: ChannelId,
+}
+
+/// A model the shadow was given while serving (`apply_model`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ShadowModelRecord {
+    pub t_s: f64,
+    pub revision: u32,
+    pub name: String,
+    /// The model's rig configuration, as TOML.
+    pub toml: String,
 }
 
 /// The session's topic names.
@@ -56,6 +70,7 @@ pub mod topics {
     pub const COMMANDS: &str = "/commands";
     pub const EVENTS: &str = "/events";
     pub const SHADOW: &str = "/shadow";
+    pub const SHADOW_MODELS: &str = "/shadow/models";
 }
 
 impl Channels {
@@ -68,6 +83,7 @@ impl Channels {
             commands: rec.add_channel_for::<CommandRecord>(topics::COMMANDS)?,
             events: rec.add_channel_for::<Event>(topics::EVENTS)?,
             shadow: rec.add_channel_for::<ShadowFrame>(topics::SHADOW)?,
+            shadow_models: rec.add_channel_for::<ShadowModelRecord>(topics::SHADOW_MODELS)?,
         })
     }
 }

@@ -142,6 +142,20 @@ impl ShadowRunner {
         })
     }
 
+    /// Runs `model` (named `name`) from the next frame: a new revision, the shares start afresh
+    /// and a window starts at once. Returns the revision.
+    pub fn set_model(&mut self, model: &ModelSpec, name: &str) -> Result<u32, String> {
+        self.model = Prepared::new(model).map_err(|e| format!("shadow model {name}: {e}"))?;
+        self.model_name = name.to_string();
+        self.revision += 1;
+        self.horizon.clear();
+        self.active = None;
+        self.finished.clear();
+        // The readings before now are kept: the next window can start at the next tick.
+        self.next_start = self.rows.back().map(|_| self.newest() + 1);
+        Ok(self.revision)
+    }
+
     /// Telemetry frames missed so far (gaps in `seq`).
     pub fn dropped(&self) -> u64 {
         self.dropped

@@ -5,7 +5,8 @@
 //! into the session's `/shadow` channel.
 
 use super::runner::ShadowRunner;
-use crate::session::schema::SessionMessage;
+use crate::link::diagnose::ModelChange;
+use crate::session::schema::{SessionMessage, ShadowModelRecord};
 use crate::session::{ChannelId, Payload, Record, RecordSender};
 use shared::protocol::ServerMessage;
 use shared::telemetry::Telemetry;
@@ -16,7 +17,10 @@ use std::thread::JoinHandle;
 /// Where shadow frames go.
 pub struct ShadowOutputs {
     pub clients: tokio::sync::broadcast::Sender<ServerMessage>,
-    pub recorder: Option<(RecordSender<SessionMessage>, ChannelId)>,
+    /// The recorder, the `/shadow` channel and the `/shadow/models` channel.
+    pub recorder: Option<(RecordSender<SessionMessage>, ChannelId, ChannelId)>,
+    /// Models applied while serving (`apply_model`), taken before the next frame.
+    pub models: Receiver<ModelChange>,
 }
 
 /// Runs `runner` on the frames of `frames` until the sender (the control loop) is gone.
@@ -29,11 +33,27 @@ pub fn spawn(
         let cpu0 = thread_cpu_s();
         let mut t0: Option<f64> = None;
         while let Ok(f) = frames.recv() {
+            while let Ok(m) = out.models.try_recv() {
+                match runner.set_model(&m.spec, &m.name) {
+                    Ok(revision) => {
+                        if let Some((rec, _, ch)) = &out.recorder {
+                            let r = ShadowModelRecord { t_s: f.t_s, revision, name: m.name, toml: m.toml };
+                            rec.record(Record {
+                                channel: *ch,
+                                log_time_ns: (f.t_s.max(0.0) * 1e9).round() as u64,
+                                payload: Payload::Message(SessionMessage::ShadowModel(Box::new(r))),
+                            });
+                        }
+                    }
+                    // Checked when the diagnosis wrote it; said if it fails all the same.
+                    Err(e) => eprintln!("shadow: the applied model was not taken: {e}"),
+                }
+            }
             let start_t = *t0.get_or_insert(f.t_s);
             let Some(mut s) = runner.push(&f) else { continue };
             let rig_s = (f.t_s - start_t).max(1e-9);
             s.cpu_fraction = (thread_cpu_s() - cpu0) / rig_s;
-            if let Some((rec, ch)) = &out.recorder {
+            if let Some((rec, ch, _)) = &out.recorder {
                 rec.record(Record {
                     channel: *ch,
                     log_time_ns: (s.t_s.max(0.0) * 1e9).round() as u64,

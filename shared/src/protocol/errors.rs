@@ -114,10 +114,11 @@ fn syntax_hint(text: &str, line: usize, column: usize, what: &str) -> &'static s
 
 /// serde's type names in the words of the protocol.
 fn plain(what: &str) -> String {
-    const WORDS: [(&str, &str); 9] = [
+    const WORDS: [(&str, &str); 10] = [
         ("internally tagged enum ClientMessage", "a JSON object with a `type` field"),
         ("internally tagged enum Command", "a command object with a `command` field"),
         ("internally tagged enum ReplayAction", "an object with an `action` field"),
+        ("internally tagged enum DiagnoseSpan", "an object with a `source` field (`live` or `session`)"),
         ("struct GainSet", "a gains object with `gp`, `gr` and `gamma`"),
         ("expected variant identifier", "expected a string naming the variant"),
         ("expected f64", "expected a number"),
@@ -135,7 +136,8 @@ fn plain(what: &str) -> String {
 }
 
 /// The tag keys of the tagged enums a client message nests, by the path of their object.
-const TAGS: [(&[&str], &str); 3] = [(&[], "type"), (&["command"], "command"), (&["control"], "action")];
+const TAGS: [(&[&str], &str); 4] =
+    [(&[], "type"), (&["command"], "command"), (&["control"], "action"), (&["span"], "source")];
 
 /// Names the field a data error is about, which serde does not for tagged enums. Returns the
 /// path and serde's message for the frame decoded from its parsed `Value` (where a key appears

@@ -102,6 +102,20 @@ pub enum ClientMessage {
     },
     /// Back to live telemetry.
     ReplayClose,
+    /// Start a sim-to-real diagnosis on the platform (docs/shadow.md, "Diagnose and Apply"):
+    /// operators only, one at a time; its progress and result come as `diagnosis` messages to
+    /// every client.
+    Diagnose {
+        span: DiagnoseSpan,
+        /// How the span is cut into training and held-out recordings (default: interleaved).
+        #[serde(default)]
+        split: Split,
+    },
+    /// Stop the running diagnosis (operators).
+    DiagnoseCancel,
+    /// Run the shadow model with the corrected model of the last finished diagnosis from now on
+    /// (operators); `shadow` frames then carry its name and the next `revision`.
+    ApplyModel,
     /// Min/max per bucket of one telemetry field over a time span of a session, for plotting.
     RangeQuery {
         #[schemars(length(min = 1, max = MAX_SESSION_BYTES))]
@@ -119,6 +133,107 @@ pub enum ClientMessage {
         #[schemars(length(max = MAX_EXTRA_RANGE_FIELDS))]
         fields: Vec<String>,
     },
+}
+
+/// The recording a diagnosis reads.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DiagnoseSpan {
+    /// The live rig's last `last_s` seconds (the session being recorded).
+    Live {
+        #[schemars(range(min = MIN_DIAGNOSE_S, max = MAX_DIAGNOSE_S))]
+        last_s: f64,
+    },
+    /// `t0_s`..`t1_s` of a recorded session [s of its rig time].
+    Session {
+        #[schemars(length(min = 1, max = MAX_SESSION_BYTES))]
+        session: String,
+        t0_s: f64,
+        t1_s: f64,
+    },
+}
+
+/// How a span is cut into training (fitted) and held-out (scored) recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// Alternate blocks of [`SPLIT_BLOCK_S`] (training, held-out, training, …). Recommended:
+    /// whatever the rig did in the span (modes, set-points, wheel speeds) is in both parts, so an
+    /// effect fitted on one is tested where it acts, on ticks the fit never saw.
+    #[default]
+    Interleaved,
+    /// The first two thirds train, the last third is held out: a stricter test (the held-out
+    /// part is later, with other commands), but an effect only excited in one part is missed.
+    Time,
+}
+
+/// Where a diagnosis is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiagnosisState {
+    Running,
+    Done,
+    Failed,
+    Cancelled,
+}
+
+/// One accepted change of a diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AcceptedChange {
+    /// `effect`, `effect:mis_set` or `effect:over_modelled` (library names).
+    pub label: String,
+    /// What to change in the model, in words.
+    pub advice: String,
+    /// Fitted parameters with their intervals (SI).
+    pub parameters: Vec<FittedParameter>,
+    /// Share of the held-out gap above the achievable floor this change closed.
+    pub holdout_gap_closed: Option<f64>,
+}
+
+/// A fitted parameter and its interval (the diagnosis's, docs/diagnosis.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FittedParameter {
+    pub name: String,
+    pub value: f64,
+    pub low: f64,
+    pub high: f64,
+}
+
+/// What a finished diagnosis found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisResult {
+    pub accepted: Vec<AcceptedChange>,
+    /// Held-out mean normalised cost: the reference model, then after each accepted change.
+    pub holdout_cost: Vec<f64>,
+    /// "How far" in words (against the achievable floor).
+    pub how_far: String,
+    pub warnings: Vec<String>,
+    /// The HTML report (`/reports/NAME/index.html`).
+    pub report_url: String,
+    /// Rig time in the training and held-out parts [s].
+    pub training_s: f64,
+    pub holdout_s: f64,
+}
+
+/// A diagnosis the platform runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisStatus {
+    /// The platform's number for it (one more per diagnosis).
+    pub id: u64,
+    pub state: DiagnosisState,
+    /// What it is doing now; why it failed; or `done`.
+    pub stage: String,
+    /// The operator's connection that started it.
+    pub started_by: String,
+    pub span: DiagnoseSpan,
+    pub split: Split,
+    /// Wall time since it started [s].
+    pub elapsed_s: f64,
+    pub result: Option<DiagnosisResult>,
 }
 
 /// A summary of the platform's configuration for the hello.
@@ -256,6 +371,10 @@ pub enum ServerMessage {
         field: String,
         buckets: Vec<Bucket>,
     },
+    /// A diagnosis started with `diagnose`: when it starts, as it goes, and when it ends.
+    Diagnosis {
+        status: DiagnosisStatus,
+    },
     /// The reference model beside the rig (docs/shadow.md), a few times a second; `replay` is
     /// true for frames recorded in a replayed session.
     Shadow {
@@ -281,6 +400,9 @@ impl ClientMessage {
             ClientMessage::ReplayControl { .. } => "replay_control",
             ClientMessage::ReplayClose => "replay_close",
             ClientMessage::RangeQuery { .. } => "range_query",
+            ClientMessage::Diagnose { .. } => "diagnose",
+            ClientMessage::DiagnoseCancel => "diagnose_cancel",
+            ClientMessage::ApplyModel => "apply_model",
         }
     }
 }
@@ -302,5 +424,12 @@ pub const MAX_BUCKETS: u32 = 10_000;
 /// Foxglove's web app, opening the MCAP file whose URL (percent-encoded) follows: it reads the
 /// file with HTTP Range requests from `GET /sessions/NAME` (docs/sessions.md).
 pub const FOXGLOVE_OPEN_URL: &str = "https://app.foxglove.dev/~/view?ds=remote-file&ds.url=";
+/// The span a diagnosis may ask for [s]: at least one block of each part (training, held out),
+/// at most an hour.
+pub const MIN_DIAGNOSE_S: f64 = 2.0 * SPLIT_BLOCK_S;
+pub const MAX_DIAGNOSE_S: f64 = 3600.0;
+/// Block length of the interleaved split [s]: 10 windows of 2 s and the 5 s each recording's
+/// start skips (assets/diagnosis.toml [windows]).
+pub const SPLIT_BLOCK_S: f64 = 25.0;
 /// Most further fields (`fields`) one range query may name.
 pub const MAX_EXTRA_RANGE_FIELDS: usize = 63;

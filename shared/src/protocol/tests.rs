@@ -55,6 +55,13 @@ fn client_samples() -> Vec<ClientMessage> {
         ClientMessage::ReplayControl { control: ReplayAction::Speed { factor: 4.0 } },
         ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s: 12.5 } },
         ClientMessage::ReplayClose,
+        ClientMessage::Diagnose { span: DiagnoseSpan::Live { last_s: 600.0 }, split: Split::Interleaved },
+        ClientMessage::Diagnose {
+            span: DiagnoseSpan::Session { session: "a.mcap".into(), t0_s: 0.0, t1_s: 300.0 },
+            split: Split::Time,
+        },
+        ClientMessage::DiagnoseCancel,
+        ClientMessage::ApplyModel,
         ClientMessage::RangeQuery {
             session: "2025-03-01T12-00-00.mcap".into(),
             field: "attitude.euler_rad.0".into(),
@@ -224,6 +231,48 @@ fn server_samples() -> Vec<ServerMessage> {
             ],
         },
         ServerMessage::Shadow { replay: false, frame: Box::new(shadow_sample()) },
+        ServerMessage::Diagnosis {
+            status: DiagnosisStatus {
+                id: 2,
+                state: DiagnosisState::Done,
+                stage: "done".into(),
+                started_by: "client-1@127.0.0.1:50000".into(),
+                span: DiagnoseSpan::Live { last_s: 600.0 },
+                split: Split::Interleaved,
+                elapsed_s: 5.2,
+                result: Some(DiagnosisResult {
+                    accepted: vec![AcceptedChange {
+                        label: "cm_offset:mis_set".into(),
+                        advice: "set platform.cm_offset_m to [3.0e-5, -3.0e-5, 1.0e-4]".into(),
+                        parameters: vec![FittedParameter {
+                            name: "offset_m[0]".into(),
+                            value: 3.0e-5,
+                            low: 2.9e-5,
+                            high: 3.1e-5,
+                        }],
+                        holdout_gap_closed: Some(0.97),
+                    }],
+                    holdout_cost: vec![9.1, 1.02],
+                    how_far: "97 % of the gap above the achievable floor closed".into(),
+                    warnings: vec![],
+                    report_url: "/reports/serve-1-diagnosis-2/index.html".into(),
+                    training_s: 300.0,
+                    holdout_s: 300.0,
+                }),
+            },
+        },
+        ServerMessage::Diagnosis {
+            status: DiagnosisStatus {
+                id: 3,
+                state: DiagnosisState::Running,
+                stage: "round 1: screening coulomb_friction (1/15)".into(),
+                started_by: "client-1@127.0.0.1:50000".into(),
+                span: DiagnoseSpan::Session { session: "a.mcap".into(), t0_s: 10.0, t1_s: 130.0 },
+                split: Split::Time,
+                elapsed_s: 0.4,
+                result: None,
+            },
+        },
     ];
     for status in
         [AckStatus::Received, AckStatus::Accepted, AckStatus::Rejected, AckStatus::Completed, AckStatus::Failed]

@@ -64,6 +64,22 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
             }
         }
         ClientMessage::ReplayOpen { session } => session_name(session)?,
+        ClientMessage::Diagnose { span: DiagnoseSpan::Live { last_s }, .. } => {
+            finite("span.last_s", *last_s)?;
+            if !(MIN_DIAGNOSE_S..=MAX_DIAGNOSE_S).contains(last_s) {
+                return Err(format!("span.last_s must be within {MIN_DIAGNOSE_S}–{MAX_DIAGNOSE_S} s, got {last_s}"));
+            }
+        }
+        ClientMessage::Diagnose { span: DiagnoseSpan::Session { session, t0_s, t1_s }, .. } => {
+            session_name(session).map_err(|e| format!("span.{e}"))?;
+            finite("span.t0_s", *t0_s)?;
+            finite("span.t1_s", *t1_s)?;
+            if *t0_s < 0.0 || t1_s - t0_s < MIN_DIAGNOSE_S || t1_s - t0_s > MAX_DIAGNOSE_S {
+                return Err(format!(
+                    "span must be t0_s >= 0 and {MIN_DIAGNOSE_S}–{MAX_DIAGNOSE_S} s long, got {t0_s}–{t1_s} s"
+                ));
+            }
+        }
         ClientMessage::RequestAuthority { .. }
         | ClientMessage::ReleaseAuthority
         | ClientMessage::Heartbeat
@@ -71,7 +87,9 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
         | ClientMessage::ListSessions
         | ClientMessage::ListReports
         | ClientMessage::ReplayControl { control: ReplayAction::Play | ReplayAction::Pause }
-        | ClientMessage::ReplayClose => {}
+        | ClientMessage::ReplayClose
+        | ClientMessage::DiagnoseCancel
+        | ClientMessage::ApplyModel => {}
     }
     Ok(())
 }
