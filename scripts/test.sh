@@ -55,6 +55,8 @@ echo "== web bundle (built beside the tests)"
 cat target/build-web.log
 test "$web_rc" -eq 0 || { echo "test.sh: the web bundle build failed (exit $web_rc)" >&2; exit 1; }
 (cd tests/browser && npm install --no-audit --no-fund --silent && node e2e.mjs)
+# Model vs rig in the browser: a gap made on purpose, Diagnose, Apply (screenshots in target/browser-model/).
+(cd tests/browser && node model.mjs)
 # Headless ground station against a served platform: a PNG and the frame time.
 mkdir -p target/headless
 ./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 > target/headless/platform.log 2>&1 &

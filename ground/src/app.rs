@@ -14,6 +14,7 @@
 mod bottom;
 pub mod checks;
 mod commands;
+mod diagnose;
 mod model_view;
 mod plots;
 mod replay;
@@ -68,6 +69,9 @@ struct Forms {
     pulse_valve: usize,
     pulse_duration_s: String,
     pulse_refusal: Option<String>,
+    /// Diagnose: the live rig's last this many seconds.
+    diagnose_last_s: f64,
+    diagnose_split: shared::protocol::Split,
 }
 
 impl Default for Forms {
@@ -97,6 +101,9 @@ impl Default for Forms {
             // Thruster pulse default: 50 ms, the example of docs/protocol.md.
             pulse_duration_s: s(0.05),
             pulse_refusal: None,
+            // Two minutes: four blocks of each part in the interleaved split.
+            diagnose_last_s: 120.0,
+            diagnose_split: shared::protocol::Split::Interleaved,
         }
     }
 }
@@ -332,6 +339,13 @@ impl GroundApp {
             "history": store.history.len(),
             "dropped": store.dropped_frames,
             "pending_confirmation": self.pending.as_ref().map(|p| p.what.clone()),
+            "diagnosis": store.diagnosis.as_ref().map(|d| serde_json::json!({
+                "id": d.id,
+                "state": serde_json::to_value(d.state).unwrap_or_default(),
+                "stage": d.stage,
+                "accepted": d.result.as_ref().map(|r| r.accepted.iter().map(|a| a.label.clone()).collect::<Vec<_>>()),
+                "report_url": d.result.as_ref().map(|r| r.report_url.clone()),
+            })),
             "model": self.plot.model.then(|| {
                 let v = store.shown_shadow();
                 model_view::gap_now(v).map(|(summary, gap)| {
@@ -339,6 +353,10 @@ impl GroundApp {
                         "summary": summary,
                         "gap": gap,
                         "t_s": v.latest.as_ref().map(|f| f.t_s),
+                        "revision": v.latest.as_ref().map(|f| f.revision),
+                        "name": v.latest.as_ref().map(|f| f.model.clone()),
+                        "mean_r2": v.latest.as_ref().map(|f| f.mean_r2.to_vec()),
+                        "horizon_s": v.latest.as_ref().map(|f| f.horizon_s),
                         "ghost_gain": self.plot.ghost_gain,
                     })
                 })

@@ -2,6 +2,9 @@
 // bundle, and Debian's Chromium headless (never a downloaded browser) with a fresh profile.
 import { chromium } from "playwright-core";
 import { spawn } from "node:child_process";
+import { readFileSync } from "node:fs";
+import { join } from "node:path";
+import { PNG } from "pngjs";
 
 // Starts `bin serve` with `args` (in `cwd`); resolves with the process and the port it printed.
 export async function startPlatform(bin, args, cwd) {
@@ -29,4 +32,73 @@ export function launchChromium(profile) {
       "--disable-background-networking", "--disable-component-update", "--disable-sync",
       "--enable-unsafe-swiftshader"],
   });
+}
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Drives the ground station on `page` as a person would: real mouse clicks and key presses on
+// the canvas at the rectangles the app exports (window.iacsWidgets), what it shows read back
+// from window.iacsState (GroundApp::probe). `fail(msg)` throws; screenshots go to `out`,
+// numbered by `counter()`.
+export function pageDriver(page, { out, fail, counter }) {
+  let canvas = null;
+  const state = async () => JSON.parse((await page.evaluate(() => window.iacsState)) ?? "{}");
+  const rects = async () => JSON.parse((await page.evaluate(() => window.iacsWidgets)) ?? "[]");
+  async function findCanvas() {
+    canvas = await page.locator("#iacs_canvas").boundingBox();
+    return canvas;
+  }
+  async function rect(name, secs = 10) {
+    const end = Date.now() + secs * 1000;
+    while (Date.now() < end) {
+      const r = (await rects()).find((w) => w.name === name);
+      if (r && r.w > 0) return r;
+      await sleep(100);
+    }
+    fail(`widget ${name} not on screen (have: ${(await rects()).map((w) => w.name).join(", ")})`);
+  }
+  async function click(name, fx = 0.5) {
+    // Where the widget is now and still is a moment later (a banner or a progress line
+    // appearing moves what is below it).
+    let r = await rect(name);
+    for (let k = 0; k < 20; k++) {
+      await sleep(250);
+      const again = await rect(name);
+      if (again.x === r.x && again.y === r.y) break;
+      r = again;
+    }
+    if (r.y + r.h / 2 > canvas.height || r.y < 0) fail(`widget ${name} is off screen (y ${r.y}): scrolled out of its panel`);
+    await page.mouse.click(canvas.x + r.x + r.w * fx, canvas.y + r.y + r.h / 2);
+    await sleep(150);
+  }
+  async function typeInto(name, text) {
+    await click(name);
+    await page.keyboard.press("Control+A");
+    await page.keyboard.type(text);
+    await sleep(100);
+    // The first click after typing only takes the focus back from the page's hidden text
+    // input (eframe's text agent) to the canvas: spend it on an empty spot of the left panel.
+    await page.mouse.click(canvas.x + 8, canvas.y + canvas.height - 8);
+    await sleep(150);
+  }
+  async function waitState(pred, secs, what) {
+    const end = Date.now() + secs * 1000;
+    let s = null;
+    while (Date.now() < end) {
+      s = await state();
+      if (pred(s)) return s;
+      await sleep(100);
+    }
+    fail(`${what}: not shown within ${secs} s; page state ${JSON.stringify(s)?.slice(0, 1500)}`);
+  }
+  async function shot(name) {
+    const f = join(out, `${String(counter()).padStart(2, "0")}-${name}.png`);
+    await page.screenshot({ path: f });
+    const png = PNG.sync.read(readFileSync(f));
+    const colors = new Set();
+    for (let i = 0; i < png.data.length; i += 4 * 7) colors.add((png.data[i] << 16) | (png.data[i + 1] << 8) | png.data[i + 2]);
+    if (colors.size < 50) fail(`screenshot ${f} is blank`);
+    console.log(`screenshot ${f}`);
+  }
+  return { state, rects, findCanvas, rect, click, typeInto, waitState, shot };
 }

@@ -17,11 +17,10 @@
 //
 // Usage: node e2e.mjs  (after scripts/build-web.sh and a build of the platform binary)
 import { spawnSync } from "node:child_process";
-import { launchChromium, startPlatform } from "./common.mjs";
-import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from "node:fs";
+import { launchChromium, pageDriver, startPlatform } from "./common.mjs";
+import { mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
-import { PNG } from "pngjs";
 import WebSocket from "ws";
 
 const root = resolve(import.meta.dirname, "../..");
@@ -124,61 +123,8 @@ let page = null;
 try {
   page = await browser.newPage();
   page.on("console", (m) => { if (m.type() === "error") console.log("page:", m.text()); });
-  const state = async () => JSON.parse((await page.evaluate(() => window.iacsState)) ?? "{}");
-  const rects = async () => JSON.parse((await page.evaluate(() => window.iacsWidgets)) ?? "[]");
-  let canvas = null;
-  async function rect(name, secs = 10) {
-    const end = Date.now() + secs * 1000;
-    while (Date.now() < end) {
-      const r = (await rects()).find((w) => w.name === name);
-      if (r && r.w > 0) return r;
-      await sleep(100);
-    }
-    fail(`widget ${name} not on screen (have: ${(await rects()).map((w) => w.name).join(", ")})`);
-  }
-  async function click(name, fx = 0.5) {
-    // Where the widget is now and still is a moment later (a banner or a progress line
-    // appearing moves what is below it).
-    let r = await rect(name);
-    for (let k = 0; k < 20; k++) {
-      await sleep(250);
-      const again = await rect(name);
-      if (again.x === r.x && again.y === r.y) break;
-      r = again;
-    }
-    if (r.y + r.h / 2 > canvas.height || r.y < 0) fail(`widget ${name} is off screen (y ${r.y}): scrolled out of its panel`);
-    await page.mouse.click(canvas.x + r.x + r.w * fx, canvas.y + r.y + r.h / 2);
-    await sleep(150);
-  }
-  async function typeInto(name, text) {
-    await click(name);
-    await page.keyboard.press("Control+A");
-    await page.keyboard.type(text);
-    await sleep(100);
-    // The first click after typing only takes the focus back from the page's hidden text
-    // input (eframe's text agent) to the canvas: spend it on an empty spot of the left panel.
-    await page.mouse.click(canvas.x + 8, canvas.y + canvas.height - 8);
-    await sleep(150);
-  }
-  async function waitState(pred, secs, what) {
-    const end = Date.now() + secs * 1000;
-    let s = null;
-    while (Date.now() < end) {
-      s = await state();
-      if (pred(s)) return s;
-      await sleep(100);
-    }
-    fail(`${what}: not shown within ${secs} s; page state ${JSON.stringify(s)?.slice(0, 1500)}`);
-  }
-  async function shot(name) {
-    const f = join(out, `${String(++shotNo).padStart(2, "0")}-${name}.png`);
-    await page.screenshot({ path: f });
-    const png = PNG.sync.read(readFileSync(f));
-    const colors = new Set();
-    for (let i = 0; i < png.data.length; i += 4 * 7) colors.add((png.data[i] << 16) | (png.data[i + 1] << 8) | png.data[i + 2]);
-    if (colors.size < 50) fail(`screenshot ${f} is blank`);
-    console.log(`screenshot ${f}`);
-  }
+  const d = pageDriver(page, { out, fail, counter: () => ++shotNo });
+  const { state, rect, click, typeInto, waitState, shot } = d;
   // Plots drawn now: none blank, none with a line step longer than `maxStep` seconds, every
   // one holding data within `around` seconds before `t`.
   function plotsShow(s, t, around, maxStep) {
@@ -194,7 +140,7 @@ try {
   const err = await page.evaluate(() => window.iacsError);
   if (err) fail("the app failed to start: " + err);
   figure(`app started in ${since()}`);
-  canvas = await page.locator("#iacs_canvas").boundingBox();
+  const canvas = await d.findCanvas();
   await waitState((s) => s.connected && s.live, 30, "connected with live telemetry");
 
   // Authenticate with the token typed into the field, then ask for authority.

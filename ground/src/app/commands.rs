@@ -77,6 +77,7 @@ impl GroundApp {
         locked(ui, "Wheels, estimator, thrusters", "misc", false, &mut |ui| self.misc_panel(ui));
         locked(ui, "Interlocks", "interlocks", false, &mut |ui| self.interlock_panel(ui));
         sections.push(("replay", section(ui, "Replay", true, |ui| self.replay_panel(ui))));
+        sections.push(("diagnose", section(ui, "Diagnose and apply", false, |ui| self.diagnose_panel(ui))));
         sections.push(("reports", section(ui, "Diagnosis reports", false, |ui| self.reports_panel(ui))));
         for (slug, r) in sections {
             self.rects.push((format!("section_{slug}"), r));

@@ -104,3 +104,70 @@ fn a_model_inside_the_noise_band_says_so_and_replayed_frames_stay_out_of_live() 
     println!("{t}");
     assert!(t.contains("1.10"));
 }
+
+/// Diagnose and apply: the operator's click sends `diagnose` for the live rig's last 120 s
+/// (interleaved, the recommended split); the result shows the change with its parameters, and
+/// "Apply to the shadow" sends `apply_model`. A viewer's panel is greyed out.
+#[test]
+fn diagnose_sends_the_span_and_apply_sends_apply_model() {
+    use shared::protocol::{
+        AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, Split,
+    };
+    let mut h = harness(fed_app(100));
+    h.run();
+    // Fold the sections above so the panel is on screen (a click lands only on what is shown).
+    for s in ["Live rig", "Connection and role", "Gains (Eq. 11)", "Attitude set-point"] {
+        h.get_by_label(s).click();
+        h.run();
+    }
+    h.get_by_label("Diagnose and apply").click();
+    h.run();
+    h.get_by_label("Diagnose").click();
+    h.run();
+    println!("sent: {:?}", last_sent(h.state()));
+    assert_eq!(
+        last_sent(h.state()),
+        Some(&ClientMessage::Diagnose { span: DiagnoseSpan::Live { last_s: 120.0 }, split: Split::Interleaved })
+    );
+    let status = |state, result| DiagnosisStatus {
+        id: 1,
+        state,
+        stage: if state == DiagnosisState::Done { "done".into() } else { "round 1: fitting cm_offset:mis_set".into() },
+        started_by: ME.into(),
+        span: DiagnoseSpan::Live { last_s: 120.0 },
+        split: Split::Interleaved,
+        elapsed_s: 3.4,
+        result,
+    };
+    h.state_mut().apply(ServerMessage::Diagnosis { status: status(DiagnosisState::Running, None) });
+    h.run();
+    h.get_by_label_contains("diagnosis 1: running after 3.4 s — round 1: fitting cm_offset:mis_set");
+    let result = DiagnosisResult {
+        accepted: vec![AcceptedChange {
+            label: "cm_offset:mis_set".into(),
+            advice: "set platform.cm_offset_m to [2.95e-5, -2.90e-5, 9.7e-5]".into(),
+            parameters: vec![FittedParameter {
+                name: "offset_m_x".into(),
+                value: 2.95e-5,
+                low: 2.73e-5,
+                high: 3.17e-5,
+            }],
+            holdout_gap_closed: Some(1.0),
+        }],
+        holdout_cost: vec![2.66, 0.97],
+        how_far: "100 % of the gap above the achievable floor closed".into(),
+        warnings: vec!["too little training data".into()],
+        report_url: "/reports/serve-1-diagnosis-1/index.html".into(),
+        training_s: 60.0,
+        holdout_s: 60.0,
+    };
+    h.state_mut().apply(ServerMessage::Diagnosis { status: status(DiagnosisState::Done, Some(result)) });
+    h.run();
+    h.get_by_label_contains("cm_offset:mis_set, 100 % of the gap closed");
+    h.get_by_label_contains("offset_m_x = 2.950e-5 [2.730e-5, 3.170e-5]");
+    h.get_by_label_contains("held-out mean r² 2.66 -> 0.97");
+    h.get_by_label("Apply to the shadow").click();
+    h.run();
+    assert_eq!(last_sent(h.state()), Some(&ClientMessage::ApplyModel));
+    snapshot(&mut h, "ui_diagnose", "a finished diagnosis with Apply");
+}
