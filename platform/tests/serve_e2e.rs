@@ -841,6 +841,12 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
     let e = c.error();
     println!("too short: {e}");
     assert!(e.contains("span.last_s must be within 50"));
+    c.send(
+        json!({"type": "diagnose", "span": {"source": "session", "session": "nope.mcap", "t0_s": 0.0, "t1_s": 60.0}}),
+    );
+    let e = c.error();
+    println!("no such session: {e}");
+    assert!(e.contains("no session named `nope.mcap`"));
     // 50 s after the estimator's first 5 s.
     c.until(90.0, "rig time 57 s", |v| {
         v["type"] == "telemetry" && v["frame"]["t_s"].as_f64().is_some_and(|t| t > 57.0)

@@ -343,6 +343,25 @@ fn speed(bench: &GapBenchConfig, cfg: &DiagnosisConfig) -> Result<()> {
         r.found.join(", "),
         started.elapsed().as_secs_f64() - r.diagnose_s
     );
+    // What `diagnose` over the link does with the live rig's last 10 minutes: one recording,
+    // split into interleaved blocks (shared::protocol::Split), the same withheld effect.
+    let sc = Scenario::withheld(&Withheld::One(Effect::CoulombFriction), bench);
+    let flight = crate::fsw::config::FlightConfig::default_flight();
+    let log = gap_bench::record(&sc.rig, &flight, 1, 101, 600.0, "live-span")?;
+    let (train, holdout) =
+        super::split::split(&log, shared::protocol::Split::Interleaved, shared::protocol::SPLIT_BLOCK_S);
+    let t = Instant::now();
+    let out = super::diagnose(&train, &holdout, &sc.reference, "gap-bench reference", cfg, &|_| Ok(()))?;
+    let found: Vec<&str> = out.diagnosis.accepted.iter().map(|a| a.label.as_str()).collect();
+    println!(
+        "diagnosis of a 600 s span split interleaved ({} training and {} held-out blocks of {} s), as `diagnose` over the link: {:.1} s (target 6 s; ratio {:.2}); found [{}]",
+        train.len(),
+        holdout.len(),
+        shared::protocol::SPLIT_BLOCK_S,
+        t.elapsed().as_secs_f64(),
+        t.elapsed().as_secs_f64() / 6.0,
+        found.join(", ")
+    );
     Ok(())
 }
 
