@@ -16,7 +16,7 @@ use shared::protocol::{
     AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, SPLIT_BLOCK_S,
     ServerMessage, Split,
 };
-use std::path::PathBuf;
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
@@ -182,7 +182,7 @@ impl Job {
         let _ = self.hub.broadcast.send(ServerMessage::Diagnosis { status });
     }
 
-    fn run(&self, path: &PathBuf, model: &ModelFile, cancel: &AtomicBool) -> Result<(DiagnosisResult, ModelFile)> {
+    fn run(&self, path: &Path, model: &ModelFile, cancel: &AtomicBool) -> Result<(DiagnosisResult, ModelFile)> {
         let check = || if cancel.load(Ordering::Relaxed) { Err(anyhow!("cancelled")) } else { Ok(()) };
         let log = Log::from_session(path)?;
         check()?;
