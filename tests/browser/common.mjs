@@ -102,3 +102,23 @@ export function pageDriver(page, { out, fail, counter }) {
   }
   return { state, rects, findCanvas, rect, click, typeInto, waitState, shot };
 }
+
+// The figures a journey prints (and keeps for figures.txt) and its checks: `fail` throws and
+// sets the exit code; `check` fails unless its condition holds, else prints "ok".
+export function reporter() {
+  const figures = [];
+  const figure = (line) => {
+    figures.push(line);
+    console.log("FIGURE " + line);
+  };
+  const fail = (msg) => {
+    console.error("FAIL: " + msg);
+    process.exitCode = 1;
+    throw new Error(msg);
+  };
+  const check = (cond, msg) => {
+    if (!cond) fail(msg);
+    console.log("ok: " + msg);
+  };
+  return { figures, figure, fail, check };
+}

@@ -17,7 +17,7 @@
 //
 // Usage: node e2e.mjs  (after scripts/build-web.sh and a build of the platform binary)
 import { spawnSync } from "node:child_process";
-import { launchChromium, pageDriver, startPlatform } from "./common.mjs";
+import { launchChromium, pageDriver, reporter, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -36,17 +36,7 @@ writeFileSync(join(work, "token"), token + "\n");
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const t0 = Date.now();
 const since = () => ((Date.now() - t0) / 1000).toFixed(1) + " s";
-const figures = [];
-function figure(line) {
-  figures.push(line);
-  console.log("FIGURE " + line);
-}
-
-function fail(msg) {
-  console.error("FAIL: " + msg);
-  process.exitCode = 1;
-  throw new Error(msg);
-}
+const { figures, figure, fail, check } = reporter();
 // A failure that the rest of the journey can go on after (a mode step the platform did not
 // reach): the test fails at the end, and every later step is still checked.
 const failures = [];
@@ -54,10 +44,6 @@ function softFail(msg) {
   console.error("FAIL (going on): " + msg);
   failures.push(msg);
   process.exitCode = 1;
-}
-function check(cond, msg) {
-  if (!cond) fail(msg);
-  console.log("ok: " + msg);
 }
 
 // 1. An earlier session to replay: 40 s in RW from a tilt, set-point steps at 12 s and 26 s,

@@ -6,7 +6,7 @@
 // model to the shadow and sees the live residual shrink. Screenshots go to target/browser-model/.
 //
 // Usage: node model.mjs  (after scripts/build-web.sh and a build of the platform binary)
-import { launchChromium, pageDriver, startPlatform } from "./common.mjs";
+import { launchChromium, pageDriver, reporter, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -28,20 +28,7 @@ writeFileSync(join(work, "shadow.toml"),
   readFileSync(join(root, "assets/shadow.toml"), "utf8").replace("horizon_s = 60.0", "horizon_s = 20.0"));
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const t0 = Date.now();
-const figures = [];
-function figure(line) {
-  figures.push(line);
-  console.log("FIGURE " + line);
-}
-function fail(msg) {
-  console.error("FAIL: " + msg);
-  process.exitCode = 1;
-  throw new Error(msg);
-}
-function check(cond, msg) {
-  if (!cond) fail(msg);
-  console.log("ok: " + msg);
-}
+const { figures, figure, fail, check } = reporter();
 // Gyro p and q: their mean r² above the noise's 1.
 const excess = (m) => m.mean_r2[0] + m.mean_r2[1] - 2;
 
