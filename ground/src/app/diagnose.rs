@@ -139,6 +139,11 @@ impl GroundApp {
             }
         }
         ui.label(RichText::new(format!("how far: {}", res.how_far)).small());
+        if res.friction_curves.iter().any(|c| !c.bins.is_empty()) {
+            egui::CollapsingHeader::new("friction as a curve").id_salt("friction_curves").show(ui, |ui| {
+                friction_plot(ui, &res.friction_curves);
+            });
+        }
         if !res.warnings.is_empty() {
             egui::CollapsingHeader::new(format!("{} warnings", res.warnings.len())).show(ui, |ui| {
                 for w in &res.warnings {
@@ -150,4 +155,28 @@ impl GroundApp {
         let r = ui.hyperlink_to("the shadow's model now (TOML)", &model);
         self.track("model_download", r);
     }
+}
+
+/// Per wheel, the torque each model leaves unexplained against wheel speed: the reference solid,
+/// the corrected model dashed (docs/diagnosis.md, "Friction as a curve").
+fn friction_plot(ui: &mut Ui, curves: &[shared::protocol::FrictionCurveView]) {
+    use egui_plot::{Line, LineStyle, Plot, Points};
+    Plot::new("friction_curves")
+        .height(160.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .x_axis_label("wheel speed [rpm]")
+        .y_axis_label("unexplained torque [mN m]")
+        .show(ui, |p| {
+            for c in curves {
+                let colour = super::plots::COLOURS[c.wheel as usize % super::plots::COLOURS.len()];
+                let pts: Vec<[f64; 2]> = c.bins.iter().map(|b| [b.speed_rpm, b.torque_nm * 1e3]).collect();
+                let name = format!("wheel {} ({})", c.wheel + 1, c.model);
+                let line = Line::new(name.clone(), pts.clone()).color(colour);
+                let line = if c.model == "reference" { line } else { line.style(LineStyle::dashed_dense()) };
+                p.line(line);
+                p.points(Points::new(name, pts).color(colour).radius(2.0));
+            }
+        });
 }

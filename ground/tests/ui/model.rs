@@ -111,7 +111,8 @@ fn a_model_inside_the_noise_band_says_so_and_replayed_frames_stay_out_of_live() 
 #[test]
 fn diagnose_sends_the_span_and_apply_sends_apply_model() {
     use shared::protocol::{
-        AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, Split,
+        AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter,
+        FrictionCurveView, FrictionPoint, Split,
     };
     let mut h = harness(fed_app(100));
     h.run();
@@ -160,12 +161,32 @@ fn diagnose_sends_the_span_and_apply_sends_apply_model() {
         report_url: "/reports/serve-1-diagnosis-1/index.html".into(),
         training_s: 60.0,
         holdout_s: 60.0,
+        friction_curves: ["reference", "corrected"]
+            .iter()
+            .map(|m| FrictionCurveView {
+                model: m.to_string(),
+                wheel: 0,
+                bins: (0..5)
+                    .map(|k| {
+                        let v = if *m == "reference" { -1.0e-3 } else { 0.0 };
+                        FrictionPoint {
+                            speed_rpm: -500.0 + 250.0 * k as f64,
+                            torque_nm: v,
+                            low_nm: v - 2e-4,
+                            high_nm: v + 2e-4,
+                        }
+                    })
+                    .collect(),
+            })
+            .collect(),
     };
     h.state_mut().apply(ServerMessage::Diagnosis { status: status(DiagnosisState::Done, Some(result)) });
     h.run();
     h.get_by_label_contains("cm_offset:mis_set, 100 % of the gap closed");
     h.get_by_label_contains("offset_m_x = 2.950e-5 [2.730e-5, 3.170e-5]");
     h.get_by_label_contains("held-out mean r² 2.66 -> 0.97");
+    h.get_by_label("friction as a curve").click();
+    h.run();
     h.get_by_label("Apply to the shadow").click();
     h.run();
     assert_eq!(last_sent(h.state()), Some(&ClientMessage::ApplyModel));

@@ -13,8 +13,8 @@ use crate::diagnosis::{self, report, split, write_model};
 use crate::sim::config::RigConfig;
 use anyhow::{Result, anyhow, bail};
 use shared::protocol::{
-    AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, SPLIT_BLOCK_S,
-    ServerMessage, Split,
+    AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, FrictionCurveView,
+    FrictionPoint, SPLIT_BLOCK_S, ServerMessage, Split,
 };
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -244,6 +244,25 @@ impl Job {
             report_url: format!("/reports/{name}/index.html"),
             training_s: secs(&train),
             holdout_s: secs(&holdout),
+            friction_curves: d
+                .friction_curves
+                .iter()
+                .map(|c| FrictionCurveView {
+                    model: c.model.clone(),
+                    wheel: c.wheel as u32,
+                    bins: c
+                        .bins
+                        .iter()
+                        .filter(|b| b.segments > 0 && b.residual_torque_nm.is_finite())
+                        .map(|b| FrictionPoint {
+                            speed_rpm: 0.5 * (b.lo_rpm + b.hi_rpm),
+                            torque_nm: b.residual_torque_nm,
+                            low_nm: b.interval_nm[0],
+                            high_nm: b.interval_nm[1],
+                        })
+                        .collect(),
+                })
+                .collect(),
         };
         Ok((result, ModelFile { rig, name: corrected_name, toml }))
     }

@@ -216,6 +216,32 @@ pub struct DiagnosisResult {
     /// Rig time in the training and held-out parts [s].
     pub training_s: f64,
     pub holdout_s: f64,
+    /// Per wheel, the torque the reference and the corrected model leave unexplained, against
+    /// wheel speed (docs/diagnosis.md, "Friction as a curve").
+    #[serde(default)]
+    pub friction_curves: Vec<FrictionCurveView>,
+}
+
+/// One wheel's unexplained torque against its speed, for one model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionCurveView {
+    /// `reference` or `corrected`.
+    pub model: String,
+    /// Wheel index, 0–3.
+    pub wheel: u32,
+    /// Speed bins with data: mid speed [rpm], mean unexplained torque and its 95 % interval
+    /// [N m] (negative: more drag than modelled).
+    pub bins: Vec<FrictionPoint>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionPoint {
+    pub speed_rpm: f64,
+    pub torque_nm: f64,
+    pub low_nm: f64,
+    pub high_nm: f64,
 }
 
 /// A diagnosis the platform runs.

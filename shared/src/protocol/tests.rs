@@ -258,6 +258,16 @@ fn server_samples() -> Vec<ServerMessage> {
                     report_url: "/reports/serve-1-diagnosis-2/index.html".into(),
                     training_s: 300.0,
                     holdout_s: 300.0,
+                    friction_curves: vec![FrictionCurveView {
+                        model: "reference".into(),
+                        wheel: 1,
+                        bins: vec![FrictionPoint {
+                            speed_rpm: -250.0,
+                            torque_nm: 1.2e-3,
+                            low_nm: 0.9e-3,
+                            high_nm: 1.5e-3,
+                        }],
+                    }],
                 }),
             },
         },
