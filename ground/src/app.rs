@@ -16,6 +16,7 @@ pub mod checks;
 mod commands;
 mod diagnose;
 mod model_view;
+mod plot_lines;
 mod plots;
 mod replay;
 mod reports;

@@ -170,7 +170,7 @@ fn friction_plot(ui: &mut Ui, curves: &[shared::protocol::FrictionCurveView]) {
         .y_axis_label("unexplained torque [mN m]")
         .show(ui, |p| {
             for c in curves {
-                let colour = super::plots::COLOURS[c.wheel as usize % super::plots::COLOURS.len()];
+                let colour = super::plot_lines::COLOURS[c.wheel as usize % super::plot_lines::COLOURS.len()];
                 let pts: Vec<[f64; 2]> = c.bins.iter().map(|b| [b.speed_rpm, b.torque_nm * 1e3]).collect();
                 let name = format!("wheel {} ({})", c.wheel + 1, c.model);
                 let line = Line::new(name.clone(), pts.clone()).color(colour);

@@ -3,7 +3,7 @@
 //! the noise band), a residual strip per channel group, and the model's predictions drawn
 //! dashed over the measured traces of the plots ([`super::plots`]).
 
-use super::plots::{COLOURS, nice_marks, segments, tick_label, window_points};
+use super::plot_lines::{COLOURS, nice_marks, segments, tick_label, window_points};
 use super::{GroundApp, PlotStat, style};
 use crate::store::{Channel, ShadowView};
 use egui::{RichText, Ui};

@@ -103,6 +103,17 @@ impl Client {
         }
     }
 
+    /// Where a diagnosis this client starts reads and writes.
+    fn diagnosis_place(&self) -> super::diagnose::Place {
+        super::diagnose::Place {
+            sessions_dir: self.hub.sessions_dir.clone(),
+            live_session: self.hub.live_session.clone(),
+            reports_dir: self.hub.reports_dir.clone(),
+            session_id: self.hub.session_id.clone(),
+            clients: self.hub.broadcast.clone(),
+        }
+    }
+
     async fn handle(&mut self, msg: ClientMessage) {
         self.hub.contact(self.id);
         match msg {
@@ -240,7 +251,9 @@ impl Client {
                         "diagnose: viewers cannot start a diagnosis; authenticate with the operator token first",
                     )
                     .await;
-                } else if let Err(e) = super::diagnose::start(&self.hub, &self.name, span, split) {
+                } else if let Err(e) =
+                    super::diagnose::start(&self.hub.diagnoses, self.diagnosis_place(), &self.name, span, split)
+                {
                     self.error(e).await;
                 }
             }

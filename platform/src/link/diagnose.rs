@@ -5,18 +5,18 @@
 //! into the reports folder and keeps the corrected model, which `apply_model` hands to the
 //! shadow.
 
-use super::hub::Hub;
 use crate::diagnosis::config::DiagnosisConfig;
 use crate::diagnosis::library::ModelSpec;
 use crate::diagnosis::log::Log;
 use crate::diagnosis::{self, report, split, write_model};
+use crate::shadow::ModelChange;
 use crate::sim::config::RigConfig;
 use anyhow::{Result, anyhow, bail};
 use shared::protocol::{
     AcceptedChange, DiagnoseSpan, DiagnosisResult, DiagnosisState, DiagnosisStatus, FittedParameter, FrictionCurveView,
     FrictionPoint, SPLIT_BLOCK_S, ServerMessage, Split,
 };
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
@@ -25,13 +25,6 @@ use std::time::Instant;
 #[derive(Debug, Clone)]
 pub struct ModelFile {
     pub rig: RigConfig,
-    pub name: String,
-    pub toml: String,
-}
-
-/// A model change for the shadow's thread.
-pub struct ModelChange {
-    pub spec: ModelSpec,
     pub name: String,
     pub toml: String,
 }
@@ -45,6 +38,19 @@ struct Inner {
     /// The corrected model of the last finished diagnosis.
     corrected: Option<ModelFile>,
     to_shadow: Option<std::sync::mpsc::Sender<ModelChange>>,
+}
+
+/// Where a diagnosis reads and writes, and who hears of it.
+#[derive(Clone)]
+pub struct Place {
+    pub sessions_dir: PathBuf,
+    /// The session being recorded now (a `live` span's).
+    pub live_session: String,
+    pub reports_dir: PathBuf,
+    /// Names the reports (`SESSION-diagnosis-N`).
+    pub session_id: String,
+    /// Every client.
+    pub clients: tokio::sync::broadcast::Sender<ServerMessage>,
 }
 
 /// The diagnoses of one `platform serve`.
@@ -113,14 +119,20 @@ impl Diagnoses {
 
 /// Starts a diagnosis of `span` for `who`; its messages go to every client. An error (nothing
 /// started) when one runs already, the span names no session, or there is no model.
-pub fn start(hub: &Arc<Hub>, who: &str, span: DiagnoseSpan, how: Split) -> Result<u64, String> {
+pub fn start(
+    diagnoses: &Arc<Diagnoses>,
+    place: Place,
+    who: &str,
+    span: DiagnoseSpan,
+    how: Split,
+) -> Result<u64, String> {
     let path = match &span {
-        DiagnoseSpan::Live { .. } => hub.sessions_dir.join(&hub.live_session),
-        DiagnoseSpan::Session { session, .. } => super::sessions::resolve(&hub.sessions_dir, session)
+        DiagnoseSpan::Live { .. } => place.sessions_dir.join(&place.live_session),
+        DiagnoseSpan::Session { session, .. } => super::sessions::resolve(&place.sessions_dir, session)
             .ok_or_else(|| format!("diagnose: no session named `{session}` (send list_sessions)"))?,
     };
     let (id, cancel, model) = {
-        let mut g = hub.diagnoses.lock();
+        let mut g = diagnoses.lock();
         if let Some((id, _)) = &g.running {
             return Err(format!("diagnose: diagnosis {id} is running; wait for it or send diagnose_cancel"));
         }
@@ -134,30 +146,39 @@ pub fn start(hub: &Arc<Hub>, who: &str, span: DiagnoseSpan, how: Split) -> Resul
         g.running = Some((id, cancel.clone()));
         (id, cancel, model)
     };
-    let job = Job { hub: hub.clone(), id, who: who.to_string(), span, split: how, started: Instant::now() };
+    let job = Job {
+        diagnoses: diagnoses.clone(),
+        place,
+        id,
+        who: who.to_string(),
+        span,
+        split: how,
+        started: Instant::now(),
+    };
     job.say(DiagnosisState::Running, "reading the recording".into(), None);
     let spawned = std::thread::Builder::new().name(format!("diagnosis-{id}")).spawn(move || {
         let r = job.run(&path, &model, &cancel);
         let (state, stage, result) = match r {
             Ok((result, corrected)) => {
-                job.hub.diagnoses.lock().corrected = Some(corrected);
+                job.diagnoses.lock().corrected = Some(corrected);
                 (DiagnosisState::Done, "done".to_string(), Some(result))
             }
             Err(_) if cancel.load(Ordering::Relaxed) => (DiagnosisState::Cancelled, "cancelled".into(), None),
             Err(e) => (DiagnosisState::Failed, format!("{e:#}"), None),
         };
-        job.hub.diagnoses.lock().running = None;
+        job.diagnoses.lock().running = None;
         job.say(state, stage, result);
     });
     if let Err(e) = spawned {
-        hub.diagnoses.lock().running = None;
+        diagnoses.lock().running = None;
         return Err(format!("diagnose: cannot start its thread: {e}"));
     }
     Ok(id)
 }
 
 struct Job {
-    hub: Arc<Hub>,
+    diagnoses: Arc<Diagnoses>,
+    place: Place,
     id: u64,
     who: String,
     span: DiagnoseSpan,
@@ -178,8 +199,8 @@ impl Job {
             elapsed_s: self.started.elapsed().as_secs_f64(),
             result,
         };
-        self.hub.diagnoses.lock().last = Some(status.clone());
-        let _ = self.hub.broadcast.send(ServerMessage::Diagnosis { status });
+        self.diagnoses.lock().last = Some(status.clone());
+        let _ = self.place.clients.send(ServerMessage::Diagnosis { status });
     }
 
     fn run(&self, path: &Path, model: &ModelFile, cancel: &AtomicBool) -> Result<(DiagnosisResult, ModelFile)> {
@@ -204,8 +225,8 @@ impl Job {
         };
         let out = diagnosis::diagnose(&train, &holdout, &reference, &model.name, &cfg, &progress)?;
         check()?;
-        let name = format!("{}-diagnosis-{}", self.hub.session_id, self.id);
-        let dir = self.hub.reports_dir.join(&name);
+        let name = format!("{}-diagnosis-{}", self.place.session_id, self.id);
+        let dir = self.place.reports_dir.join(&name);
         report::write_html(&out, &holdout, &cfg, &dir)?;
         report::write_json(&out, &dir.join("diagnosis.json"))?;
         let d = &out.diagnosis;

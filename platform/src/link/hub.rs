@@ -79,7 +79,7 @@ pub struct Hub {
     /// Events and authority changes, to every client.
     pub broadcast: broadcast::Sender<ServerMessage>,
     /// Diagnose and Apply over the link, and the shadow's model.
-    pub diagnoses: super::diagnose::Diagnoses,
+    pub diagnoses: Arc<super::diagnose::Diagnoses>,
     commands: std::sync::mpsc::SyncSender<Incoming>,
     next_client: AtomicU64,
     state: Mutex<State>,
@@ -113,7 +113,7 @@ impl Hub {
             telemetry,
             indexes: super::replay::IndexCache::default(),
             broadcast,
-            diagnoses: super::diagnose::Diagnoses::default(),
+            diagnoses: Arc::new(super::diagnose::Diagnoses::default()),
             commands,
             next_client: AtomicU64::new(1),
             state: Mutex::new(State {

@@ -215,7 +215,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let (model_tx, model_rx) = std::sync::mpsc::channel();
     if let Some(setup) = &opts.shadow {
         let file = diagnose::ModelFile { rig: setup.model.clone(), name: setup.name.clone(), toml: setup.toml.clone() };
-        hub.diagnoses = diagnose::Diagnoses::new(Some(file), Some(model_tx));
+        hub.diagnoses = Arc::new(diagnose::Diagnoses::new(Some(file), Some(model_tx)));
     }
     let hub = Arc::new(hub);
     let (shadow_tx, shadow_thread) = match opts.shadow {

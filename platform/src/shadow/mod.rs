@@ -12,4 +12,12 @@ mod tests;
 pub mod thread;
 
 pub use config::ShadowConfig;
+
+/// A model for the shadow's thread to run from its next frame (`apply_model`).
+pub struct ModelChange {
+    pub spec: crate::diagnosis::library::ModelSpec,
+    pub name: String,
+    /// Its rig configuration as TOML, for the session's `/shadow/models`.
+    pub toml: String,
+}
 pub use runner::ShadowRunner;

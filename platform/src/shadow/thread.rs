@@ -4,8 +4,8 @@
 //! windows afresh (it drops work rather than lag). Each shadow frame goes to every client and
 //! into the session's `/shadow` channel.
 
+use super::ModelChange;
 use super::runner::ShadowRunner;
-use crate::link::diagnose::ModelChange;
 use crate::session::schema::{SessionMessage, ShadowModelRecord};
 use crate::session::{ChannelId, Payload, Record, RecordSender};
 use shared::protocol::ServerMessage;
