@@ -100,7 +100,15 @@ export function pageDriver(page, { out, fail, counter }) {
     if (colors.size < 50) fail(`screenshot ${f} is blank`);
     console.log(`screenshot ${f}`);
   }
-  return { state, rects, findCanvas, rect, click, typeInto, waitState, shot };
+  // Folds (or opens) the left panel's sections by their headers, in the order given: the lower
+  // first, so that folding one moves nothing above it.
+  async function toggleSections(...names) {
+    for (const n of names) {
+      await click(n);
+      await sleep(700);
+    }
+  }
+  return { state, rects, findCanvas, rect, click, typeInto, waitState, shot, toggleSections };
 }
 
 // The figures a journey prints (and keeps for figures.txt) and its checks: `fail` throws and

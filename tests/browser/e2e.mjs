@@ -217,10 +217,7 @@ try {
   // Replay an earlier session, beside the live rig. Fold the gain and set-point sections (by
   // their headers) so the replay controls are on screen.
   // The lower one first: folding it moves nothing above it.
-  await click("section_target");
-  await sleep(700);
-  await click("section_gains");
-  await sleep(700);
+  await d.toggleSections("section_target", "section_gains");
   await click("replay_list");
   await rect(`session_open_${earlier}`);
   const droppedBefore = (await state()).dropped;

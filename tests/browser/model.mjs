@@ -26,7 +26,6 @@ writeFileSync(join(work, "rig.toml"), rig);
 // Shares over 20 s, so the residual after Apply is read within a minute.
 writeFileSync(join(work, "shadow.toml"),
   readFileSync(join(root, "assets/shadow.toml"), "utf8").replace("horizon_s = 60.0", "horizon_s = 20.0"));
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const t0 = Date.now();
 const { figures, figure, fail, check } = reporter();
 // Gyro p and q: their mean r² above the noise's 1.
@@ -42,7 +41,7 @@ let page = null;
 try {
   page = await browser.newPage();
   page.on("console", (m) => { if (m.type() === "error") console.log("page:", m.text()); });
-  const { state, click, typeInto, waitState, shot, findCanvas } = pageDriver(page, { out, fail, counter: () => ++shotNo });
+  const { state, click, typeInto, waitState, shot, findCanvas, toggleSections } = pageDriver(page, { out, fail, counter: () => ++shotNo });
   await page.goto(`http://127.0.0.1:${port}/?gl`);
   await page.waitForFunction(() => window.iacsStarted === true || window.iacsError, null, { timeout: 120000 });
   await findCanvas();
@@ -58,12 +57,7 @@ try {
 
   // Diagnose the live rig's last 50 s, interleaved (the recommended split).
   // Fold the gain and set-point sections (the lower first) so the diagnosis fits on screen.
-  await click("section_target");
-  await sleep(700);
-  await click("section_gains");
-  await sleep(700);
-  await click("section_diagnose");
-  await sleep(700);
+  await toggleSections("section_target", "section_gains", "section_diagnose");
   await typeInto("diagnose_last_s", "50");
   await waitState((s) => s.live && s.live.t_s > 57, 60, "57 s of rig time");
   await click("diagnose_split_interleaved");

@@ -142,9 +142,7 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
     }
     if let Some(p) = &a.write_model {
         let names: Vec<String> = a.recordings.iter().chain(&a.holdout).map(|p| p.display().to_string()).collect();
-        let text = super::write_model::corrected_toml(&text, &out.reference, &out.applied, &d.accepted, &names)?;
-        // What is written must load as a rig configuration: check before saying it is there.
-        RigConfig::parse(&text).map_err(|e| anyhow!("the corrected model does not validate: {e}"))?;
+        let (text, _) = super::write_model::corrected_model(&text, &out.reference, &out.applied, &d.accepted, &names)?;
         super::write_model::write(p, &text)?;
         println!("corrected model: {}", p.display());
     }

@@ -104,6 +104,21 @@ fn set(doc: &mut toml_edit::DocumentMut, d: &Diff, comment: &str) -> Result<()> 
     Ok(())
 }
 
+/// [`corrected_toml`], checked: the text and the rig configuration it loads as (a corrected model
+/// that does not validate is an error, never written or run).
+pub fn corrected_model(
+    reference_text: &str,
+    reference: &ModelSpec,
+    applied: &[Applied],
+    report: &[AcceptedEffect],
+    recordings: &[String],
+) -> Result<(String, crate::sim::config::RigConfig)> {
+    let text = corrected_toml(reference_text, reference, applied, report, recordings)?;
+    let rig = crate::sim::config::RigConfig::parse(&text)
+        .map_err(|e| anyhow!("the corrected model does not validate: {e}"))?;
+    Ok((text, rig))
+}
+
 /// Writes the corrected model to `path`.
 pub fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("{}: cannot write the corrected model", path.display()))

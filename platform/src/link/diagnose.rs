@@ -231,8 +231,8 @@ impl Job {
         report::write_json(&out, &dir.join("diagnosis.json"))?;
         let d = &out.diagnosis;
         let sources: Vec<String> = train.iter().chain(&holdout).map(|l| l.source.clone()).collect();
-        let toml = write_model::corrected_toml(&model.toml, &out.reference, &out.applied, &d.accepted, &sources)?;
-        let rig = RigConfig::parse(&toml).map_err(|e| anyhow!("the corrected model does not validate: {e}"))?;
+        let (toml, rig) =
+            write_model::corrected_model(&model.toml, &out.reference, &out.applied, &d.accepted, &sources)?;
         let accepted = d
             .accepted
             .iter()

@@ -302,12 +302,7 @@ impl ShadowRunner {
             let group_rms = std::array::from_fn(|g| (self.series_acc.sum[g] / n).sqrt());
             self.series.push(ShadowSample { t_s, predicted: pred, group_rms });
             self.series_acc = SeriesAcc::default();
-            let period = 1.0 / self.cfg.series_hz;
-            self.next_sample_t = if self.next_sample_t.is_finite() && t_s - self.next_sample_t < period {
-                self.next_sample_t + period
-            } else {
-                t_s + period
-            };
+            self.next_sample_t = next_due(self.next_sample_t, t_s, 1.0 / self.cfg.series_hz);
         }
     }
 
@@ -369,12 +364,7 @@ impl ShadowRunner {
         if l.t_s < self.next_publish_t {
             return None;
         }
-        let period = 1.0 / self.cfg.publish_hz;
-        self.next_publish_t = if self.next_publish_t.is_finite() && l.t_s - self.next_publish_t < period {
-            self.next_publish_t + period
-        } else {
-            l.t_s + period
-        };
+        self.next_publish_t = next_due(self.next_publish_t, l.t_s, 1.0 / self.cfg.publish_hz);
         let partial = self.active.as_ref().map(|a| &a.sums);
         let live = self.horizon.summary(l.t_s, partial, self.cfg.regime_cells);
         Some(ShadowFrame {
@@ -396,4 +386,11 @@ impl ShadowRunner {
             cpu_fraction: 0.0,
         })
     }
+}
+
+/// The next time something due every `period` is due, after it came due at `due` and was done at
+/// `t_s`: one period on (a steady rate), or one period after `t_s` when it fell a period behind
+/// (a restart, the first time).
+fn next_due(due: f64, t_s: f64, period: f64) -> f64 {
+    if due.is_finite() && t_s - due < period { due + period } else { t_s + period }
 }
