@@ -320,7 +320,9 @@ impl GroundApp {
             .sent()
             .iter()
             .filter_map(|m| match m {
-                ClientMessage::ReplayControl { control: shared::protocol::ReplayAction::Seek { t_s } } => Some(*t_s),
+                ClientMessage::ReplayControl { control: shared::protocol::ReplayAction::Seek { t_s, .. } } => {
+                    Some(*t_s)
+                }
                 _ => None,
             })
             .collect();
@@ -339,6 +341,7 @@ impl GroundApp {
             "sent": sent,
             "history": store.history.len(),
             "dropped": store.dropped_frames,
+            "undecodable": self.session.undecodable(),
             "pending_confirmation": self.pending.as_ref().map(|p| p.what.clone()),
             "diagnosis": store.diagnosis.as_ref().map(|d| serde_json::json!({
                 "id": d.id,

@@ -27,8 +27,11 @@ pub enum Incoming {
     Message(Box<ServerMessage>),
     /// A new connection opened: the app must forget link-bound state (role, authority, replay).
     Opened,
-    /// The platform sent something this build cannot decode.
-    Undecodable(String),
+    /// The platform sent something this build cannot decode: its `type` (if it has one) and why.
+    Undecodable {
+        kind: Option<String>,
+        error: String,
+    },
 }
 
 pub struct Link {
@@ -125,7 +128,7 @@ impl Link {
                     ewebsock::WsEvent::Message(ewebsock::WsMessage::Text(t)) => {
                         match serde_json::from_str::<ServerMessage>(&t) {
                             Ok(m) => out.push(Incoming::Message(Box::new(m))),
-                            Err(e) => out.push(Incoming::Undecodable(format!("{e}"))),
+                            Err(e) => out.push(undecodable(&t, e)),
                         }
                     }
                     ewebsock::WsEvent::Message(_) => {}
@@ -159,6 +162,15 @@ impl Link {
             _ => false,
         }
     }
+}
+
+/// What the app is told of a message it cannot decode: its `type` read loosely (a newer platform's
+/// message decodes as JSON even when a field is new to this build), and serde's reason.
+pub fn undecodable(text: &str, e: serde_json::Error) -> Incoming {
+    let kind = serde_json::from_str::<serde_json::Value>(text)
+        .ok()
+        .and_then(|v| v.get("type").and_then(|t| t.as_str()).map(str::to_string));
+    Incoming::Undecodable { kind, error: e.to_string() }
 }
 
 #[cfg(test)]

@@ -46,6 +46,8 @@ pub struct Session {
     want_authority: bool,
     /// A notice from the ground station itself (not the platform), e.g. "not connected".
     notice: Option<String>,
+    /// Platform messages this build could not decode since it started.
+    undecodable: u64,
     /// When the platform history is to be asked for again [s of the app's clock]: soon after
     /// every ack, and every [`HISTORY_PERIOD_S`] anyway, so it is current without a click.
     history_due_s: Option<f64>,
@@ -72,6 +74,7 @@ impl Session {
             token: None,
             want_authority: false,
             notice: None,
+            undecodable: 0,
             history_due_s: None,
             last_history_s: f64::NEG_INFINITY,
         }
@@ -132,6 +135,11 @@ impl Session {
         self.notice.as_deref()
     }
 
+    /// Platform messages this build could not decode since it started.
+    pub fn undecodable(&self) -> u64 {
+        self.undecodable
+    }
+
     pub fn set_notice(&mut self, notice: String) {
         self.notice = Some(notice);
     }
@@ -161,8 +169,16 @@ impl Session {
         match inc {
             Incoming::Opened => self.on_opened(rate_hz),
             Incoming::Message(m) => self.apply(*m),
-            Incoming::Undecodable(e) => {
-                self.notice = Some(format!("a platform message this build cannot decode: {e}"));
+            Incoming::Undecodable { kind, error } => {
+                // A stale page (built before the platform's protocol changed) would otherwise
+                // wait for ever on a message it dropped: say which, why, and what to do.
+                self.undecodable += 1;
+                let what = kind.map(|k| format!("a `{k}` message")).unwrap_or_else(|| "a message".into());
+                self.notice = Some(format!(
+                    "{what} from the platform could not be decoded by this ground station ({error}; {} so far): \
+                     it is older or newer than the platform; reload the page (the platform serves its own ground station)",
+                    self.undecodable
+                ));
             }
         }
     }
@@ -243,7 +259,8 @@ impl Session {
     /// One seek to `t_s` (exactly where asked), then one range query that refills `channels`
     /// over the `window_s` before it.
     pub fn seek(&mut self, t_s: f64, window_s: f64, channels: &[crate::store::Channel]) {
-        self.send(ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s } });
+        let window_s = window_s.clamp(0.0, shared::protocol::MAX_SEEK_WINDOW_S);
+        self.send(ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s, window_s } });
         if let Some(req) = self.store.begin_seek(t_s, window_s, channels) {
             let fields: Vec<String> = req.channels.iter().map(|c| c.field().0).collect();
             let (first, rest) = fields.split_first().map(|(f, r)| (f.clone(), r.to_vec())).unwrap_or_default();

@@ -802,9 +802,19 @@ fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
     let mut c = Client::connect(&q);
     c.send(json!({"type": "replay_open", "session": name}));
     c.until(10.0, "the replay state", |v| v["type"] == "replay");
-    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 12.0}}));
+    // The plots show the 5 s before the seek: the frame at the seek carries the model's
+    // predictions over them, so the model lines are drawn back as far as the measured ones.
+    c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 12.0, "window_s": 5.0}}));
     c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
     let at_seek = c.until(10.0, "the shadow frame at the seek", |v| v["type"] == "shadow" && v["replay"] == true);
+    let series: Vec<f64> = at_seek["frame"]["series"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|s| s["t_s"].as_f64()).collect())
+        .unwrap_or_default();
+    let (first, last) = (series.first().copied().unwrap_or(f64::NAN), series.last().copied().unwrap_or(f64::NAN));
+    println!("the frame at the seek carries {} predictions over {first:.2}..{last:.2} s", series.len());
+    assert!(series.len() >= 45 && first <= 7.2 && last >= 11.5, "the model's predictions over the 5 s before the seek");
+    assert!(series.windows(2).all(|w| w[1] > w[0]), "in time order");
     let later = c.until(10.0, "a later shadow frame", |v| {
         v["type"] == "shadow" && v["replay"] == true && v["frame"]["t_s"].as_f64().is_some_and(|t| t > 12.5)
     });
@@ -895,4 +905,83 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
     let text = String::from_utf8_lossy(&body);
     println!("GET /api/model.toml: {status}, {:?}, {} bytes", header(&headers, "content-disposition"), body.len());
     assert!(status.contains("200") && text.contains("diagnose: cm_offset") && text.contains("cm_offset_m"));
+}
+
+/// A `platform run` session of the idle rig for 40 s, with the true CM offset `cm` [m]; its name.
+fn run_idle_session(dir: &Path, name: &str, cm: &str) -> String {
+    let exp = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &exp,
+        format!(
+            "name = \"{name}\"\nduration_s = 40.0\ncm_offset_m = {cm}\n[initial]\neuler_deg = [3.0, -2.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n"
+        ),
+    )
+    .expect("experiment");
+    let out = dir.join("sessions");
+    let st = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .args(["run", "--quiet", "--experiment"])
+        .arg(&exp)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("run");
+    assert!(st.success());
+    let f = std::fs::read_dir(&out)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .find(|f| f.contains(name))
+        .expect("the session file");
+    let s = platform::session::Session::open(&out.join(&f)).expect("session");
+    let recorded = s.messages_as::<shared::shadow::ShadowFrame>("/shadow").map_or(0, |m| m.count());
+    assert_eq!(recorded, 0, "a batch session records no shadow");
+    f
+}
+
+/// Sessions recorded without a shadow (`platform run` batch sessions) get one recomputed for
+/// their replay with the replaying platform's model: the null rig inside the noise band, a rig
+/// whose centre of mass is 3× further off sideways above it on the body rates, every frame
+/// marked `recomputed`.
+#[test]
+fn a_session_recorded_without_a_shadow_gets_one_recomputed_on_replay() {
+    use shared::channels::GYRO;
+    let dir = tmp("shadow-recompute");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let null = run_idle_session(&dir, "idle-null", "[0.00001, -0.00001, 0.0001]");
+    let cm = run_idle_session(&dir, "idle-cm", "[0.00003, -0.00003, 0.0001]");
+    let p = start_in(dir);
+    let mut c = Client::connect(&p);
+    let mut seen = Vec::new();
+    for name in [&null, &cm] {
+        c.send(json!({"type": "replay_open", "session": name}));
+        c.until(10.0, "the replay state", |v| v["type"] == "replay");
+        c.send(json!({"type": "replay_control", "control": {"action": "seek", "t_s": 30.0}}));
+        c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
+        let m = c.until(30.0, "a recomputed shadow frame past 30 s", |v| {
+            v["type"] == "shadow" && v["replay"] == true && v["frame"]["t_s"].as_f64().is_some_and(|t| t >= 29.0)
+        });
+        let f = &m["frame"];
+        let band = f["noise_band_mean_r2"].as_f64().expect("band");
+        let r2: Vec<f64> = (0..shared::channels::N_CH).map(|k| mean_r2(f, k)).collect();
+        let worst = r2.iter().copied().fold(0.0, f64::max);
+        println!(
+            "{name}: recomputed {} at t = {} s over {} s, model {}: gyro p, q mean r² {:.2}, {:.2}; largest {worst:.2} (band {band}); cpu {}",
+            f["recomputed"],
+            f["t_s"],
+            f["horizon_s"],
+            f["model"],
+            r2[GYRO],
+            r2[GYRO + 1],
+            f["cpu_fraction"]
+        );
+        assert_eq!(f["recomputed"], true, "marked recomputed");
+        assert!(f["horizon_s"].as_f64().unwrap_or(0.0) >= 15.0, "shares over at least 15 s");
+        seen.push((worst, r2[GYRO].max(r2[GYRO + 1]), band));
+        c.send(json!({"type": "replay_close"}));
+        c.of_type(10.0, "hello");
+    }
+    let (null_worst, _, band) = seen[0];
+    assert!(null_worst <= band, "the null rig stays in the band: {null_worst}");
+    let (_, cm_gyro, band) = seen[1];
+    assert!(cm_gyro > band, "the CM offset shows on the body rates: {cm_gyro}");
 }

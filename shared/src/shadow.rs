@@ -71,8 +71,13 @@ pub struct ShadowFrame {
     pub series: Vec<ShadowSample>,
     /// Telemetry frames the shadow did not see since it started (it fell behind and dropped work).
     pub dropped_frames: u64,
-    /// The shadow thread's CPU time per second of rig time.
+    /// The shadow thread's CPU time per second of rig time (of a recomputed frame: the
+    /// recomputation's, the flight software's re-run included).
     pub cpu_fraction: f64,
+    /// Computed for a replay by the replaying platform's model, because the session was recorded
+    /// without a shadow (absent in frames recorded live: false).
+    #[serde(default)]
+    pub recomputed: bool,
 }
 
 impl ShadowFrame {

@@ -16,7 +16,12 @@ const MAX_MODEL_POINTS: usize = 1200;
 /// The summary line of a shadow frame, in words.
 pub fn gap_now(view: &ShadowView) -> Option<(String, bool)> {
     let f = view.latest.as_ref()?;
-    let model = format!("model {} (revision {})", f.model, f.revision);
+    let model = if f.recomputed {
+        // The session had no shadow recorded: the replaying platform computed this one.
+        format!("model {} (recomputed for this replay)", f.model)
+    } else {
+        format!("model {} (revision {})", f.model, f.revision)
+    };
     Some(match f.worst_channel() {
         Some(c) => {
             let mut text = format!(

@@ -164,3 +164,23 @@ fn a_foreign_protocol_version_is_noted() {
     // (Offline, the handshake itself notes that it was not sent.)
     assert!(!s.notice().is_some_and(|n| n.contains("expect refusals")), "a new connection clears it");
 }
+
+#[test]
+fn a_message_this_build_cannot_decode_is_named_by_its_type() {
+    // A newer platform's `diagnosis` message with a field this build does not know (what a stale
+    // page met when `friction_curves` was added): the notice names it and says to reload.
+    let text = r#"{"type":"diagnosis","status":{"id":1,"state":"done","stage":"","field_of_the_future":1}}"#;
+    let e = match serde_json::from_str::<ServerMessage>(text) {
+        Err(e) => e,
+        Ok(m) => panic!("decoded {m:?}"),
+    };
+    let mut s = Session::offline();
+    s.incoming(crate::link::undecodable(text, e), 20.0);
+    let n = s.notice().unwrap_or_default().to_string();
+    println!("notice: {n}");
+    assert!(n.contains("a `diagnosis` message") && n.contains("reload the page"), "{n}");
+    assert_eq!(s.undecodable(), 1);
+    s.incoming(crate::link::undecodable("not json", serde_json::from_str::<ServerMessage>("x").unwrap_err()), 20.0);
+    assert!(s.notice().is_some_and(|n| n.starts_with("a message from")), "{:?}", s.notice());
+    assert_eq!(s.undecodable(), 2);
+}

@@ -187,7 +187,7 @@ pub fn seeks(app: &GroundApp) -> Vec<f64> {
     app.sent()
         .iter()
         .filter_map(|m| match m {
-            ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s } } => Some(*t_s),
+            ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s, .. } } => Some(*t_s),
             _ => None,
         })
         .collect()

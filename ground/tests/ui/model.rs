@@ -53,6 +53,7 @@ fn shadow(t: f64) -> ShadowFrame {
         series,
         dropped_frames: 0,
         cpu_fraction: 0.004,
+        recomputed: false,
     }
 }
 
@@ -191,4 +192,26 @@ fn diagnose_sends_the_span_and_apply_sends_apply_model() {
     h.run();
     assert_eq!(last_sent(h.state()), Some(&ClientMessage::ApplyModel));
     snapshot(&mut h, "ui_diagnose", "a finished diagnosis with Apply");
+}
+
+/// A replayed session recorded without a shadow: the platform recomputes one, and the summary
+/// says so instead of giving a revision.
+#[test]
+fn a_recomputed_shadow_is_named_as_such_in_replay() {
+    let mut app = fed_app(100);
+    app.apply(ServerMessage::Replay {
+        session: "run-1.mcap".into(),
+        playing: true,
+        speed: 1.0,
+        t_s: 5.0,
+        duration_s: 40.0,
+    });
+    let mut f = shadow(5.0);
+    f.recomputed = true;
+    app.apply(ServerMessage::Shadow { replay: true, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let t = text_of(&h.get_by_label_contains("recomputed for this replay"));
+    println!("{t}");
+    assert!(t.contains("gap in wheel_speed_2") && !t.contains("revision"));
 }

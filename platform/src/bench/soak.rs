@@ -351,7 +351,7 @@ fn replaying(port: u16, session: &str, n: &Counters, stop: &AtomicBool) -> Resul
             if Instant::now() >= next_seek {
                 k += 1;
                 let t_s = (k * 37 % 190) as f64;
-                c.send(&ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s } })?;
+                c.send(&ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s, window_s: 30.0 } })?;
                 c.send(&ClientMessage::ReplayControl { control: ReplayAction::Play })?;
                 n.seeks.fetch_add(1, Ordering::Relaxed);
                 next_seek += Duration::from_secs(5);

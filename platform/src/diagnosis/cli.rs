@@ -349,7 +349,40 @@ fn speed(bench: &GapBenchConfig, cfg: &DiagnosisConfig) -> Result<()> {
     let (train, holdout) =
         super::split::split(&log, shared::protocol::Split::Interleaved, shared::protocol::SPLIT_BLOCK_S);
     let t = Instant::now();
-    let out = super::diagnose(&train, &holdout, &sc.reference, "gap-bench reference", cfg, &|_| Ok(()))?;
+    // Where the time goes: each progress message opens a stage ("round 1: screening", "round 1:
+    // fitting", "where-table", ...) that lasts until the next one.
+    let stages: std::sync::Mutex<Vec<(String, f64)>> = std::sync::Mutex::new(Vec::new());
+    let mark = |msg: &str| {
+        // "round 1: screening gyro_scale (3/20)" is the stage "round 1: screening".
+        let stage = if msg.starts_with("round") {
+            msg.split(' ').take(3).collect::<Vec<_>>().join(" ")
+        } else {
+            msg.to_string()
+        };
+        let mut v = stages.lock().unwrap_or_else(|p| p.into_inner());
+        let now = t.elapsed().as_secs_f64();
+        if v.last().is_none_or(|(s, _)| *s != stage) {
+            v.push((stage, now));
+        }
+        Ok(())
+    };
+    let out = super::diagnose(&train, &holdout, &sc.reference, "gap-bench reference", cfg, &mark)?;
+    let total = t.elapsed().as_secs_f64();
+    let v = stages.into_inner().unwrap_or_else(|p| p.into_inner());
+    let mut by: Vec<(String, f64)> = Vec::new();
+    for (i, (s, t0)) in v.iter().enumerate() {
+        let t1 = v.get(i + 1).map_or(total, |n| n.1);
+        match by.iter_mut().find(|(n, _)| n == s) {
+            Some(e) => e.1 += t1 - t0,
+            None => by.push((s.clone(), t1 - t0)),
+        }
+    }
+    let first = v.first().map_or(total, |f| f.1);
+    println!("  where the time goes ({} simulations of the windows):", out.diagnosis.run.simulations);
+    println!("  {:<40} {:>6.2} s", "preparing (sanity checks, windows)", first);
+    for (s, d) in &by {
+        println!("  {s:<40} {d:>6.2} s");
+    }
     let found: Vec<&str> = out.diagnosis.accepted.iter().map(|a| a.label.as_str()).collect();
     println!(
         "diagnosis of a 600 s span split interleaved ({} training and {} held-out blocks of {} s), as `diagnose` over the link: {:.1} s (target 6 s; ratio {:.2}); found [{}]",

@@ -315,15 +315,36 @@ impl<'a> Dataset<'a> {
         out
     }
 
+    /// Every window's residual vector for model `p`: the base of the linearisations of every
+    /// candidate that starts from the same model (a round's screening).
+    pub fn residuals(&self, p: &Prepared) -> Residuals {
+        Residuals(
+            (0..self.windows.len())
+                .into_par_iter()
+                .map(|wi| {
+                    let mut r = Vec::new();
+                    self.residual_vector(p, wi, &mut r);
+                    r
+                })
+                .collect(),
+        )
+    }
+
     /// Output error and its forward-difference Jacobian: `perturbed[j]` is the model with
     /// parameter `j` moved by `steps[j]` (in the fit's normalised units).
-    pub fn linearize(&self, base: &Prepared, perturbed: &[Prepared], steps: &[f64]) -> Linearization {
+    pub fn linearize(&self, base: Base<'_>, perturbed: &[Prepared], steps: &[f64]) -> Linearization {
         let p = perturbed.len();
         (0..self.windows.len())
             .into_par_iter()
             .map(|wi| {
-                let mut r0 = Vec::new();
-                self.residual_vector(base, wi, &mut r0);
+                let mut own = Vec::new();
+                let r0: &[f64] = match base {
+                    Base::Model(m) => {
+                        self.residual_vector(m, wi, &mut own);
+                        &own
+                    }
+                    Base::Known(r) => &r.0[wi],
+                };
                 let mut lin = Linearization::zero(p);
                 // Tick t and t + 1 of the same channel are N_CH apart in the row-major vector.
                 lin.lag1 = r0.iter().zip(r0.iter().skip(N_CH)).map(|(a, b)| a * b).sum();
@@ -334,10 +355,10 @@ impl<'a> Dataset<'a> {
                 let mut rj = Vec::new();
                 for (j, pj) in perturbed.iter().enumerate() {
                     self.residual_vector(pj, wi, &mut rj);
-                    cols.push(rj.iter().zip(&r0).map(|(a, b)| (a - b) / steps[j]).collect());
+                    cols.push(rj.iter().zip(r0).map(|(a, b)| (a - b) / steps[j]).collect());
                 }
                 for a in 0..p {
-                    lin.jtr[a] += cols[a].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
+                    lin.jtr[a] += cols[a].iter().zip(r0).map(|(x, y)| x * y).sum::<f64>();
                     for b in a..p {
                         let v: f64 = cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum();
                         lin.jtj[(a, b)] += v;
@@ -350,6 +371,16 @@ impl<'a> Dataset<'a> {
             })
             .reduce(|| Linearization::zero(p), Linearization::merge)
     }
+}
+
+/// Each window's residual vector (ticks × channels, row-major) for one model.
+pub struct Residuals(Vec<Vec<f64>>);
+
+/// The point a Jacobian is taken at: a model to simulate, or one whose residuals are known.
+#[derive(Clone, Copy)]
+pub enum Base<'a> {
+    Model(&'a Prepared),
+    Known(&'a Residuals),
 }
 
 /// Sets each free gimbal's servo integral so the servo starts in its steady state. The rate loop's

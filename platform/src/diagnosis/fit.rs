@@ -10,7 +10,7 @@
 //! are widened by `fit.interval_inflation`, calibrated there.
 
 use super::config::FitConfig;
-use super::evaluate::{Dataset, Linearization, Prepared, Stats};
+use super::evaluate::{Base, Dataset, Linearization, Prepared, Residuals, Stats};
 use super::library::ModelSpec;
 use nalgebra::{DMatrix, DVector};
 
@@ -21,6 +21,9 @@ pub struct Problem<'a> {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub scale: Vec<f64>,
+    /// A model whose residuals are already known: a Jacobian at a point that builds it does not
+    /// simulate it again (every candidate of a round starts from the current model).
+    pub known: Option<(&'a ModelSpec, &'a Residuals)>,
 }
 
 /// A fit's outcome.
@@ -50,9 +53,15 @@ impl Problem<'_> {
         Ok(self.data.stats(&self.prepare(theta)?))
     }
 
-    /// Output error and Jacobian at `theta` (steps away from the nearer bound).
-    fn linearize(&self, theta: &[f64], cfg: &FitConfig) -> Result<Linearization, String> {
-        let base = self.prepare(theta)?;
+    /// Output error and Jacobian at `theta` (steps away from the nearer bound), and the
+    /// simulations it ran.
+    fn linearize(&self, theta: &[f64], cfg: &FitConfig) -> Result<(Linearization, usize), String> {
+        let model = (self.build)(theta);
+        let known = self.known.filter(|(m, _)| **m == model).map(|(_, r)| r);
+        let base = match known {
+            Some(_) => None,
+            None => Some(Prepared::new(&model)?),
+        };
         let mut steps = Vec::with_capacity(theta.len());
         let mut perturbed = Vec::with_capacity(theta.len());
         for j in 0..theta.len() {
@@ -63,43 +72,73 @@ impl Problem<'_> {
             steps.push(if up { cfg.fd_step_fraction } else { -cfg.fd_step_fraction });
             perturbed.push(self.prepare(&t)?);
         }
-        Ok(self.data.linearize(&base, &perturbed, &steps))
+        let base = match (&base, known) {
+            (Some(m), _) => Base::Model(m),
+            (None, Some(r)) => Base::Known(r),
+            (None, None) => return Err("linearize: no base model".into()),
+        };
+        let sims = perturbed.len() + usize::from(known.is_none());
+        Ok((self.data.linearize(base, &perturbed, &steps), sims))
+    }
+
+    /// One damped Gauss–Newton step from `theta` with damping `lambda` (raised until the cost
+    /// falls, at most 5 tries): the new point and its stats, or `None`; adds the simulations run.
+    fn step(
+        &self,
+        theta: &[f64],
+        lin: &Linearization,
+        lambda: &mut f64,
+        sims: &mut usize,
+    ) -> Result<Option<(Vec<f64>, Stats)>, String> {
+        let cost = lin.stats.cost();
+        for _ in 0..5 {
+            let Some(delta) = lm_step(lin, *lambda) else { break };
+            let mut t: Vec<f64> = (0..theta.len()).map(|i| theta[i] + delta[i] * self.scale[i]).collect();
+            self.clamp(&mut t);
+            if t == theta {
+                break;
+            }
+            let s = self.stats(&t)?;
+            *sims += 1;
+            if s.cost() < cost {
+                *lambda = (*lambda / 3.0).max(1e-9);
+                return Ok(Some((t, s)));
+            }
+            *lambda *= 4.0;
+        }
+        Ok(None)
+    }
+
+    /// The screening of a candidate: one damped Gauss–Newton step from `theta0`. Returns the
+    /// point, its stats and the simulations run. The same point and stats as `fit(theta0, cfg, 1)`
+    /// without the Jacobian at the end, which only the intervals need (a screen has none).
+    pub fn screen(&self, theta0: &[f64], cfg: &FitConfig) -> Result<(Vec<f64>, Stats, usize), String> {
+        let mut theta = theta0.to_vec();
+        self.clamp(&mut theta);
+        let (lin, mut sims) = self.linearize(&theta, cfg)?;
+        let mut lambda = cfg.lambda0;
+        Ok(match self.step(&theta, &lin, &mut lambda, &mut sims)? {
+            Some((t, s)) => (t, s, sims),
+            None => (theta, lin.stats, sims),
+        })
     }
 
     /// Levenberg–Marquardt from `theta0`, at most `max_iterations` Jacobians.
     pub fn fit(&self, theta0: &[f64], cfg: &FitConfig, max_iterations: usize) -> Result<FitResult, String> {
-        let p = theta0.len();
         let mut theta = theta0.to_vec();
         self.clamp(&mut theta);
-        let mut lin = self.linearize(&theta, cfg)?;
-        let mut sims = p + 1;
+        let (mut lin, mut sims) = self.linearize(&theta, cfg)?;
         let mut lambda = cfg.lambda0;
         let mut iterations = 0;
         while iterations < max_iterations {
             iterations += 1;
             let cost = lin.stats.cost();
-            let mut accepted = None;
-            for _ in 0..5 {
-                let Some(delta) = lm_step(&lin, lambda) else { break };
-                let mut t: Vec<f64> = (0..p).map(|i| theta[i] + delta[i] * self.scale[i]).collect();
-                self.clamp(&mut t);
-                if t == theta {
-                    break;
-                }
-                let s = self.stats(&t)?;
-                sims += 1;
-                if s.cost() < cost {
-                    accepted = Some((t, s));
-                    lambda = (lambda / 3.0).max(1e-9);
-                    break;
-                }
-                lambda *= 4.0;
-            }
-            let Some((t, s)) = accepted else { break };
+            let Some((t, s)) = self.step(&theta, &lin, &mut lambda, &mut sims)? else { break };
             let gain = (cost - s.cost()) / cost.max(1e-300);
             theta = t;
-            lin = self.linearize(&theta, cfg)?;
-            sims += p + 1;
+            let (l, n) = self.linearize(&theta, cfg)?;
+            lin = l;
+            sims += n;
             if gain < cfg.tolerance {
                 break;
             }

@@ -94,19 +94,10 @@ impl Log {
     /// `/raw/inputs` (calibrated with the nominal `assets/flight.toml`) for magnetometer and sun.
     pub fn from_session(path: &Path) -> Result<Log> {
         let session = Session::open(path)?;
-        let recorded = session.message_count(topics::TELEMETRY).unwrap_or(0);
-        let ticks = session.message_count(topics::RAW_INPUTS).unwrap_or(0);
         // Sessions record the derived frames every few ticks (`recorder.derived_every_ticks`):
         // the flight software re-run on the recorded inputs gives every tick's back, bit for bit.
-        let frames = if recorded < ticks {
-            crate::executive::rerun::telemetry_of(&session)?
-        } else {
-            let mut frames = Vec::new();
-            for m in session.messages_as::<Telemetry>(topics::TELEMETRY)? {
-                frames.push(m?.1);
-            }
-            frames
-        };
+        let mut frames = Vec::new();
+        crate::executive::rerun::for_each_tick(&session, |t| frames.push(*t))?;
         if frames.is_empty() {
             bail!("{}: the session has no /telemetry messages to diagnose", path.display());
         }

@@ -196,6 +196,7 @@ impl<'r> Joint<'r> {
                 lower: free.iter().map(|&(b, i)| self.specs[b][i].0).collect(),
                 upper: free.iter().map(|&(b, i)| self.specs[b][i].1).collect(),
                 scale: free.iter().map(|&(b, i)| self.specs[b][i].2).collect(),
+                known: None,
             };
             problem.fit(&theta0, &cfg.fit, iterations).map_err(|e| anyhow!("fit: {e}"))?
         };
@@ -272,6 +273,11 @@ pub fn search(
             break;
         }
         // Screening: one damped Gauss–Newton step for each candidate, the accepted ones held.
+        // Most candidates start from the current model itself (an effect at its absent value, a
+        // mis-set one at the reference's): its residuals are simulated once for all of them.
+        let current = build_model(reference, &accepted);
+        let current_residuals = train.residuals(&prep(&current)?);
+        sims += 1;
         let mut screened: Vec<(Change, Vec<f64>, Stats)> = Vec::new();
         for (i, &c) in pool.iter().enumerate() {
             progress(&format!("round {round}: screening {} ({}/{})", c.label(), i + 1, pool.len()))?;
@@ -289,6 +295,7 @@ pub fn search(
                 lower: specs.iter().map(|s| s.0).collect(),
                 upper: specs.iter().map(|s| s.1).collect(),
                 scale: specs.iter().map(|s| s.2).collect(),
+                known: Some((&current, &current_residuals)),
             };
             if specs.is_empty() {
                 let s = problem.stats(&[]).map_err(|e| anyhow!("fit: {e}"))?;
@@ -305,9 +312,9 @@ pub fn search(
                     theta0 = g;
                 }
             }
-            let r = problem.fit(&theta0, &cfg.fit, 1).map_err(|e| anyhow!("fit: {e}"))?;
-            sims += r.simulations;
-            screened.push((c, r.params, r.stats));
+            let (params, stats, n) = problem.screen(&theta0, &cfg.fit).map_err(|e| anyhow!("fit: {e}"))?;
+            sims += n;
+            screened.push((c, params, stats));
         }
         screened.sort_by(|a, b| a.2.cost().total_cmp(&b.2.cost()));
         // (index into round_scores, held-out improvement, fitted)

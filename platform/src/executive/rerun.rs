@@ -4,7 +4,7 @@
 //!
 //! A session records the derived frames (`/telemetry`) only every few ticks
 //! (`recorder.derived_every_ticks`); the same re-run gives back the frame of every tick
-//! ([`telemetry_of`]), which the diagnosis reads.
+//! ([`for_each_tick`]), which the diagnosis and a replay's recomputed shadow read.
 
 use crate::executive::Executive;
 use crate::executive::batch::FLIGHT_DEFAULT;
@@ -60,23 +60,33 @@ pub fn replay_session(path: &Path, flight: &FlightConfig) -> Result<ReplayReport
     Ok(rep)
 }
 
-/// The telemetry frame of every tick of a session: the flight software re-run on its raw
-/// inputs and commands with the flight configuration its metadata names (`config.flight`),
-/// each frame's `timing` taken from the recorded frame of that tick where there is one. An
-/// error if a recorded frame differs from the re-run's (the flight software or its
-/// configuration is not the one flown).
-pub fn telemetry_of(s: &Session) -> Result<Vec<Telemetry>> {
+/// The telemetry frame of every tick of a session, in order, handed to `f` one at a time (an
+/// hour's frames are not held at once). A session that records the derived frames only every
+/// few ticks has the flight software re-run on its raw inputs and commands with the flight
+/// configuration its metadata names (`config.flight`), each frame's `timing` taken from the
+/// recorded frame of that tick where there is one; one that records every tick is read as it
+/// is. An error if a recorded frame differs from the re-run's (the flight software or its
+/// configuration is not the one flown): `f` has then seen the frames before it.
+pub fn for_each_tick(s: &Session, mut f: impl FnMut(&Telemetry)) -> Result<()> {
+    let recorded_frames = s.message_count(topics::TELEMETRY).unwrap_or(0);
+    let ticks = s.message_count(topics::RAW_INPUTS).unwrap_or(0);
+    if recorded_frames >= ticks {
+        for m in s.messages_as::<Telemetry>(topics::TELEMETRY)? {
+            f(&m?.1);
+        }
+        return Ok(());
+    }
     let flight = flight_of(s)?;
     let recorded = recorded_telemetry(s)?;
-    let mut frames = Vec::new();
     let mut first_mismatch = None;
     rerun(s, &flight, &recorded, |k, _, tel| {
-        if let Some(t) = recorded.get(&tick_key(tel.t_s))
-            && *t != (Telemetry { truth: t.truth, ..*tel })
-        {
-            first_mismatch.get_or_insert((k, tel.t_s));
+        if first_mismatch.is_some() {
+            return;
         }
-        frames.push(*tel);
+        match recorded.get(&tick_key(tel.t_s)) {
+            Some(t) if *t != (Telemetry { truth: t.truth, ..*tel }) => first_mismatch = Some((k, tel.t_s)),
+            _ => f(tel),
+        }
     })?;
     if let Some((k, t)) = first_mismatch {
         return Err(anyhow!(
@@ -84,7 +94,7 @@ pub fn telemetry_of(s: &Session) -> Result<Vec<Telemetry>> {
             s.path().display()
         ));
     }
-    Ok(frames)
+    Ok(())
 }
 
 /// The flight configuration a session names in its metadata (`default`, absent: the shipped one).

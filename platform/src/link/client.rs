@@ -195,7 +195,11 @@ impl Client {
                     return;
                 };
                 let hub = self.hub.clone();
-                match tokio::task::spawn_blocking(move || super::replay::ClientReplay::open(&hub.indexes, &path)).await
+                let recompute = hub.recompute_setup();
+                match tokio::task::spawn_blocking(move || {
+                    super::replay::ClientReplay::open(&hub.indexes, &path, recompute)
+                })
+                .await
                 {
                     Ok(Ok(r)) => {
                         let state = r.state(&session);

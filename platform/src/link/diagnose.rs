@@ -81,6 +81,11 @@ impl Diagnoses {
         self.lock().model.as_ref().map(|m| (m.name.clone(), m.toml.clone()))
     }
 
+    /// The model the shadow runs now.
+    pub fn model_file(&self) -> Option<ModelFile> {
+        self.lock().model.clone()
+    }
+
     /// The last diagnosis's status (for a client that connects later).
     pub fn last(&self) -> Option<DiagnosisStatus> {
         self.lock().last.clone()

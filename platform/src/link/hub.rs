@@ -80,9 +80,26 @@ pub struct Hub {
     pub broadcast: broadcast::Sender<ServerMessage>,
     /// Diagnose and Apply over the link, and the shadow's model.
     pub diagnoses: Arc<super::diagnose::Diagnoses>,
+    /// The shadow's settings, when this platform runs one: a replayed session recorded without a
+    /// shadow gets one recomputed with the shadow's model now.
+    pub shadow_config: Option<crate::shadow::ShadowConfig>,
     commands: std::sync::mpsc::SyncSender<Incoming>,
     next_client: AtomicU64,
     state: Mutex<State>,
+}
+
+impl Hub {
+    /// What a replay needs to recompute a shadow: the shadow's model now and its settings.
+    pub fn recompute_setup(&self) -> Option<crate::shadow::recompute::RecomputeSetup> {
+        let config = self.shadow_config.clone()?;
+        let m = self.diagnoses.model_file()?;
+        Some(crate::shadow::recompute::RecomputeSetup {
+            model: crate::diagnosis::library::ModelSpec::from_rig(m.rig),
+            name: m.name,
+            config,
+            period_s: self.summary.period_s,
+        })
+    }
 }
 
 fn unix_ms() -> u64 {
@@ -114,6 +131,7 @@ impl Hub {
             indexes: super::replay::IndexCache::default(),
             broadcast,
             diagnoses: Arc::new(super::diagnose::Diagnoses::default()),
+            shadow_config: None,
             commands,
             next_client: AtomicU64::new(1),
             state: Mutex::new(State {

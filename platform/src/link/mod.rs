@@ -216,6 +216,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     if let Some(setup) = &opts.shadow {
         let file = diagnose::ModelFile { rig: setup.model.clone(), name: setup.name.clone(), toml: setup.toml.clone() };
         hub.diagnoses = Arc::new(diagnose::Diagnoses::new(Some(file), Some(model_tx)));
+        hub.shadow_config = Some(setup.config.clone());
     }
     let hub = Arc::new(hub);
     let (shadow_tx, shadow_thread) = match opts.shadow {

@@ -4,6 +4,7 @@
 use crate::session::index::SessionIndex;
 use crate::session::replay::ReplayCursor;
 use crate::session::schema::topics;
+use crate::shadow::recompute::{RecomputeSetup, Recomputed};
 use shared::protocol::{Bucket, ReplayAction, ServerMessage};
 use shared::shadow::ShadowFrame;
 use shared::telemetry::Telemetry;
@@ -13,16 +14,25 @@ use std::time::SystemTime;
 
 /// Sessions opened recently, so a replay and the range queries of its plots share one index
 /// (and its caches). A file that changed since is opened again.
+/// Shadows recomputed for sessions recorded without one are kept beside them, so that clients
+/// replaying the same session share one computation.
 #[derive(Default)]
 pub struct IndexCache {
     entries: Mutex<Vec<CachedIndex>>,
+    shadows: Mutex<Vec<CachedShadow>>,
 }
 
 /// A session file, its modification time when opened, and its index.
 type CachedIndex = (PathBuf, Option<SystemTime>, Arc<SessionIndex>);
 
+/// A session file, its modification time, the model and its recomputed shadow.
+type CachedShadow = (PathBuf, Option<SystemTime>, crate::diagnosis::library::ModelSpec, Arc<Recomputed>);
+
 /// How many session indexes stay open.
 const CACHED_INDEXES: usize = 4;
+
+/// How many recomputed shadows are kept (one of an hour's session holds ~14 400 frames).
+const CACHED_SHADOWS: usize = 2;
 
 impl IndexCache {
     pub fn open(&self, path: &Path) -> Result<Arc<SessionIndex>, String> {
@@ -42,22 +52,62 @@ impl IndexCache {
         }
         Ok(index)
     }
+
+    /// The shadow of `path` recomputed with `setup`'s model: the one being computed or kept, or
+    /// a new computation.
+    fn recomputed(&self, path: &Path, setup: RecomputeSetup) -> Result<Arc<Recomputed>, String> {
+        let mtime = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+        let mut e = self.shadows.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some((_, _, _, r)) = e.iter().find(|(p, m, model, _)| p == path && *m == mtime && *model == setup.model)
+        {
+            return Ok(r.clone());
+        }
+        let model = setup.model.clone();
+        let r = Recomputed::start(path.to_path_buf(), setup)
+            .map_err(|e| format!("cannot start the shadow's recomputation: {e}"))?;
+        e.push((path.to_path_buf(), mtime, model, r.clone()));
+        if e.len() > CACHED_SHADOWS {
+            e.remove(0);
+        }
+        Ok(r)
+    }
+}
+
+/// Where a replay's shadow frames come from.
+enum ShadowSource {
+    /// The session's `/shadow` channel.
+    Recorded,
+    /// Recorded without one: computed afresh with the replaying platform's model.
+    Recomputed(Arc<Recomputed>),
+    /// Neither (no shadow recorded, and this platform runs none: `--no-shadow`).
+    None,
 }
 
 pub struct ClientReplay {
     session: String,
     cursor: ReplayCursor,
-    /// Rig time of the last recorded shadow frame sent (`None`: none yet since open or seek);
-    /// sessions recorded without a shadow have no `/shadow` topic and send none.
+    /// Rig time of the last shadow frame sent (`None`: none yet since open or seek).
     shadow_sent_t: Option<f64>,
+    shadow: ShadowSource,
+    /// The plotted span before the last seek [s]: the shadow frame sent at it carries the model's
+    /// predictions over that span.
+    backfill_s: f64,
 }
 
 impl ClientReplay {
-    /// Opens `path` for replay, paused at its start.
-    pub fn open(cache: &IndexCache, path: &Path) -> Result<ClientReplay, String> {
+    /// Opens `path` for replay, paused at its start. A session recorded without a shadow gets one
+    /// recomputed with `recompute`'s model, if this platform runs a shadow.
+    pub fn open(cache: &IndexCache, path: &Path, recompute: Option<RecomputeSetup>) -> Result<ClientReplay, String> {
         let index = cache.open(path)?;
+        // A `platform run` session has no `/shadow` topic; a `--no-shadow` serve's has no message.
+        let recorded = matches!(index.time_range_s(topics::SHADOW), Ok(Some(_)));
+        let shadow = match recompute {
+            _ if recorded => ShadowSource::Recorded,
+            Some(setup) => ShadowSource::Recomputed(cache.recomputed(path, setup)?),
+            None => ShadowSource::None,
+        };
         let cursor = ReplayCursor::new(index, topics::TELEMETRY).map_err(|e| e.to_string())?;
-        Ok(ClientReplay { session: String::new(), cursor, shadow_sent_t: None })
+        Ok(ClientReplay { session: String::new(), cursor, shadow_sent_t: None, shadow, backfill_s: 0.0 })
     }
 
     pub fn named(mut self, session: String) -> ClientReplay {
@@ -80,9 +130,10 @@ impl ClientReplay {
             ReplayAction::Play => self.cursor.play(),
             ReplayAction::Pause => self.cursor.pause(),
             ReplayAction::Speed { factor } => self.cursor.set_speed(*factor).map_err(|e| e.to_string())?,
-            ReplayAction::Seek { t_s } => {
+            ReplayAction::Seek { t_s, window_s } => {
                 self.cursor.seek(*t_s).map_err(|e| e.to_string())?;
                 self.shadow_sent_t = None;
+                self.backfill_s = *window_s;
             }
         }
         Ok(self.state(&self.session))
@@ -115,14 +166,29 @@ impl ClientReplay {
 /// Recorded shadow frames sent per replay step at most (4 Hz recorded: 4 s of rig time).
 const MAX_SHADOW_FRAMES_PER_STEP: usize = 16;
 
+/// Prediction samples the frame at a seek carries over the plotted span before it, at most: a
+/// minute of the 10 Hz series whole, longer spans evenly thinned (the ground station draws at
+/// most 1200 points a line; ~0.3 MB of JSON).
+const MAX_BACKFILL_SAMPLES: usize = 600;
+
 impl ClientReplay {
     /// The recorded shadow frames (docs/shadow.md) up to the replay position not sent yet: after
-    /// an open or a seek, the one at or before the position; then each one the clock passes.
+    /// an open or a seek, the one at or before the position (after a seek, carrying the model's
+    /// predictions over the plotted span before it); then each one the clock passes.
     pub fn shadow_frames(&mut self) -> Vec<ShadowFrame> {
         let index = self.cursor.index().clone();
         let now = self.cursor.position_s();
-        let frames: Vec<ShadowFrame> = match self.shadow_sent_t {
-            None => index
+        if self.shadow_sent_t.is_none()
+            && self.backfill_s > 0.0
+            && let Some(f) = self.backfilled(now)
+        {
+            self.shadow_sent_t = Some(f.t_s);
+            return vec![f];
+        }
+        let mut frames: Vec<ShadowFrame> = match (&self.shadow, self.shadow_sent_t) {
+            (ShadowSource::None, _) => return Vec::new(),
+            (_, Some(t)) if now <= t => Vec::new(),
+            (ShadowSource::Recorded, None) => index
                 .last_at_or_before(topics::SHADOW, now)
                 .ok()
                 .flatten()
@@ -130,22 +196,55 @@ impl ClientReplay {
                 .into_iter()
                 .collect(),
             // Strictly after the last one sent: a microsecond past it (log times are whole ns).
-            Some(t) if now > t => match index.messages_between(topics::SHADOW, t + 1e-6, now) {
+            (ShadowSource::Recorded, Some(t)) => match index.messages_between(topics::SHADOW, t + 1e-6, now) {
                 Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
                 Err(_) => Vec::new(),
             },
-            Some(_) => Vec::new(),
+            (ShadowSource::Recomputed(r), None) => r.at_or_before(now).into_iter().collect(),
+            (ShadowSource::Recomputed(r), Some(t)) => r.between(t, now),
         };
-        let mut frames = frames;
         // At high replay speeds the newest few (a fast replay thins them as it thins telemetry).
         frames.drain(..frames.len().saturating_sub(MAX_SHADOW_FRAMES_PER_STEP));
         if let Some(f) = frames.last() {
             self.shadow_sent_t = Some(f.t_s);
-        } else if self.shadow_sent_t.is_none() {
-            // Nothing recorded before the position: start from it.
+        } else if self.shadow_sent_t.is_none() && !self.recomputing() {
+            // Nothing recorded before the position: start from it. (A shadow still being
+            // recomputed may yet reach it: it is asked again.)
             self.shadow_sent_t = Some(now);
         }
         frames
+    }
+}
+
+impl ClientReplay {
+    /// The last shadow frame at or before `now`, its series replaced by the predictions of every
+    /// frame over the `backfill_s` before it (thinned to [`MAX_BACKFILL_SAMPLES`]).
+    fn backfilled(&self, now: f64) -> Option<ShadowFrame> {
+        let t0 = (now - self.backfill_s).max(0.0);
+        let frames: Vec<ShadowFrame> = match &self.shadow {
+            ShadowSource::None => return None,
+            ShadowSource::Recorded => match self.cursor.index().messages_between(topics::SHADOW, t0, now) {
+                Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
+                Err(_) => return None,
+            },
+            ShadowSource::Recomputed(r) => r.between(t0, now),
+        };
+        let samples: Vec<_> = frames.iter().flat_map(|f| f.series.iter()).filter(|s| s.t_s > t0).cloned().collect();
+        let mut last = frames.into_iter().last()?;
+        let n = samples.len();
+        last.series = if n > MAX_BACKFILL_SAMPLES {
+            // Evenly thinned, the newest kept.
+            (0..MAX_BACKFILL_SAMPLES)
+                .map(|i| samples[n - 1 - (MAX_BACKFILL_SAMPLES - 1 - i) * n / MAX_BACKFILL_SAMPLES].clone())
+                .collect()
+        } else {
+            samples
+        };
+        Some(last)
+    }
+
+    fn recomputing(&self) -> bool {
+        matches!(&self.shadow, ShadowSource::Recomputed(r) if !r.is_done())
     }
 }
 

@@ -2,10 +2,11 @@
 //! the rig, live (DESIGN.md, "One plant model, two uses"; docs/shadow.md). It re-simulates the
 //! model on the rig's commands in the diagnosis's windows ([`runner`]), keeps the live where-table
 //! ([`horizon`]) and runs on its own thread in `platform serve` ([`thread`]), never on the 200 Hz
-//! path.
+//! path. A session recorded without a shadow gets one computed for its replay ([`recompute`]).
 
 pub mod config;
 pub mod horizon;
+pub mod recompute;
 pub mod runner;
 #[cfg(test)]
 mod tests;

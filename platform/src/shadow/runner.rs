@@ -384,6 +384,7 @@ impl ShadowRunner {
             series: std::mem::take(&mut self.series),
             dropped_frames: self.dropped,
             cpu_fraction: 0.0,
+            recomputed: false,
         })
     }
 }

@@ -66,7 +66,7 @@ pub fn spawn(
 }
 
 /// CPU time of the calling thread [s] (0 where the clock is not available).
-fn thread_cpu_s() -> f64 {
+pub(super) fn thread_cpu_s() -> f64 {
     #[cfg(target_os = "linux")]
     {
         let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };

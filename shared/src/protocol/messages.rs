@@ -7,8 +7,9 @@ use crate::telemetry::Telemetry;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// Bumped on any incompatible change of the messages below.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// Bumped on any incompatible change of the messages below. 2: the shadow model and Diagnose /
+/// Apply (`shadow`, `diagnosis`, `diagnose`, `diagnose_cancel`, `apply_model`; issue 14).
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Telemetry rates a client may ask for [Hz].
 pub const MIN_RATE_HZ: f64 = 1.0;
@@ -55,6 +56,13 @@ pub enum ReplayAction {
     Seek {
         #[schemars(range(min = 0.0))]
         t_s: f64,
+        /// The span before `t_s` the client's plots show [s] (0: none). The shadow frame sent at
+        /// the seek then carries the model's predictions over it, so the model lines are drawn
+        /// back as far as the measured ones a range query refills (at most
+        /// [`MAX_SEEK_WINDOW_S`]).
+        #[serde(default)]
+        #[schemars(range(min = 0.0, max = MAX_SEEK_WINDOW_S))]
+        window_s: f64,
     },
 }
 
@@ -445,6 +453,9 @@ pub const MAX_FIELD_BYTES: usize = 200;
 /// Replay speed limits [times real time].
 pub const MIN_REPLAY_SPEED: f64 = 0.1;
 pub const MAX_REPLAY_SPEED: f64 = 100.0;
+/// The longest span before a seek whose shadow predictions come with it [s] (an hour: the
+/// longest plot window).
+pub const MAX_SEEK_WINDOW_S: f64 = 3600.0;
 /// Most buckets a range query may ask for.
 pub const MAX_BUCKETS: u32 = 10_000;
 /// Foxglove's web app, opening the MCAP file whose URL (percent-encoded) follows: it reads the

@@ -53,7 +53,7 @@ fn client_samples() -> Vec<ClientMessage> {
         ClientMessage::ReplayControl { control: ReplayAction::Play },
         ClientMessage::ReplayControl { control: ReplayAction::Pause },
         ClientMessage::ReplayControl { control: ReplayAction::Speed { factor: 4.0 } },
-        ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s: 12.5 } },
+        ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s: 12.5, window_s: 30.0 } },
         ClientMessage::ReplayClose,
         ClientMessage::Diagnose { span: DiagnoseSpan::Live { last_s: 600.0 }, split: Split::Interleaved },
         ClientMessage::Diagnose {
@@ -320,6 +320,7 @@ fn shadow_sample() -> crate::shadow::ShadowFrame {
         series: vec![ShadowSample { t_s: 42.2, predicted: ramp(0.012), group_rms: [1.0, 1.1, 2.7, 0.9, 1.2] }],
         dropped_frames: 3,
         cpu_fraction: 0.012,
+        recomputed: false,
     }
 }
 

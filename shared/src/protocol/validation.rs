@@ -33,10 +33,16 @@ pub fn validate_client(msg: &ClientMessage) -> Result<(), String> {
                 ));
             }
         }
-        ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s } } => {
+        ClientMessage::ReplayControl { control: ReplayAction::Seek { t_s, window_s } } => {
             finite("control.t_s", *t_s)?;
             if *t_s < 0.0 {
                 return Err(format!("control.t_s (seek time) must be >= 0 s from the session's start, got {t_s}"));
+            }
+            finite("control.window_s", *window_s)?;
+            if !(0.0..=MAX_SEEK_WINDOW_S).contains(window_s) {
+                return Err(format!(
+                    "control.window_s (the plotted span before the seek) must be within 0–{MAX_SEEK_WINDOW_S} s, got {window_s}"
+                ));
             }
         }
         ClientMessage::RangeQuery { t0_s, t1_s, buckets, field, session, fields } => {
