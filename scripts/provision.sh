@@ -2,7 +2,9 @@
 # into a place this project controls or through the system's package manager, saying what it does.
 
 # The wasm32 target (rustup) and wasm-bindgen-cli at the wasm-bindgen version in Cargo.lock, the
-# latter into .tools/ (cargo install --root; ~5 minutes on 2 cores, once).
+# latter into .tools/ (cargo install --root, once). It is built in the dev profile (--debug): on
+# 2 cores that takes 1.6 min against ~5 for a release build, and the debug binary still processes
+# the 8 MB bundle in ~4 s (the output does not depend on how the tool was compiled).
 provision_wasm_tools() {
   local want have
   want=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"/\1/p')
@@ -13,8 +15,8 @@ provision_wasm_tools() {
   export PATH="$PWD/.tools/bin:$PATH"
   have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
   if [ "$have" != "$want" ]; then
-    echo "== installing wasm-bindgen-cli $want into .tools/ (found: ${have:-none}; cargo install, about 5 minutes on 2 cores, once)"
-    cargo install wasm-bindgen-cli --version "$want" --root "$PWD/.tools"
+    echo "== installing wasm-bindgen-cli $want into .tools/ (found: ${have:-none}; cargo install --debug, about 2 minutes on 2 cores, once)"
+    cargo install wasm-bindgen-cli --version "$want" --debug --root "$PWD/.tools"
   fi
 }
 

@@ -6,6 +6,9 @@
 # wasm-bindgen-cli (into .tools/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Each phase's start is stamped, so a CI log says where the time went.
+phase() { echo "== [$(date +%T)] $*"; }
+phase "provisioning (apt packages, wasm tools)"
 . scripts/provision.sh
 provision_test_packages
 provision_wasm_tools
@@ -16,6 +19,7 @@ for src in shared/src platform/src ground/src; do python3 scripts/import-cycles.
 # The endurance tests (a two-minute soak of a real `platform serve`, a link benchmark) run in real
 # time and mostly wait: their binary runs beside the rest of the tests instead of after them
 # (cargo holds its build lock while it tests, so the binary is run directly).
+phase "test build"
 cargo test --workspace --no-run
 endurance_bin="$(cargo test -p platform --test endurance --no-run --message-format=json 2>/dev/null \
   | python3 -c 'import json, sys
@@ -31,10 +35,11 @@ endurance_pid=$!
 # it too runs beside the tests, in its own target folder (cargo's lock), log in target/build-web.log.
 CARGO_TARGET_DIR=target/web-build ./scripts/build-web.sh > target/build-web.log 2>&1 &
 web_pid=$!
+phase "tests (the endurance tests and the web bundle beside them)"
 cargo test --workspace -- --include-ignored --skip a_two_minute_soak --skip the_link_benchmark_measures
 endurance_rc=0
 wait "$endurance_pid" || endurance_rc=$?
-echo "== endurance tests (run beside the others)"
+phase "endurance tests (run beside the others)"
 cat target/endurance.log
 test "$endurance_rc" -eq 0 || { echo "test.sh: the endurance tests failed (exit $endurance_rc)" >&2; exit 1; }
 # The fuzz corpus is replayed by `cargo test` on stable (shared: the_fuzz_corpus_replays_clean).
@@ -51,16 +56,20 @@ fi
 # `cargo test` has built both binaries (target/debug/platform, target/debug/ground).
 web_rc=0
 wait "$web_pid" || web_rc=$?
-echo "== web bundle (built beside the tests)"
+phase "web bundle (built beside the tests)"
 cat target/build-web.log
 test "$web_rc" -eq 0 || { echo "test.sh: the web bundle build failed (exit $web_rc)" >&2; exit 1; }
+phase "browser journey"
 (cd tests/browser && npm install --no-audit --no-fund --silent && node e2e.mjs)
 # Model vs rig in the browser: a gap made on purpose, Diagnose, Apply (screenshots in target/browser-model/).
+phase "Model vs rig browser journey"
 (cd tests/browser && node model.mjs)
 # Headless ground station against a served platform: a PNG and the frame time.
+phase "headless ground station"
 mkdir -p target/headless
 ./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 > target/headless/platform.log 2>&1 &
 sleep 2
 ./target/debug/ground --headless --connect ws://127.0.0.1:18181/ws --screenshot target/headless/ground.png --size 1280x720 --wait 3
 test -s target/headless/ground.png
 wait
+phase "tests done"

@@ -166,7 +166,7 @@ impl Client {
     fn operator(&mut self, p: &Platform) {
         self.send(json!({"type": "authenticate", "token": p.token}));
         let h = self.until(5.0, "operator hello", |v| v["type"] == "hello" && v["role"] == "operator");
-        assert_eq!(h["protocol_version"], 1);
+        assert_eq!(h["protocol_version"], shared::protocol::PROTOCOL_VERSION);
         self.send(json!({"type": "request_authority"}));
         self.of_type(5.0, "authority");
     }

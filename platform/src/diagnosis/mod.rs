@@ -166,6 +166,7 @@ pub fn diagnose(
     }
     warnings.extend(evidence_warnings(train, &train_ds, &hold_ds, cfg));
     let found = search::search(&train_ds, &hold_ds, reference, cfg, progress)?;
+    warnings.extend(found.stopped.clone());
     let augmented = search::build_model(reference, &found.accepted);
     progress("where-table")?;
     let ref_p = Prepared::new(reference).map_err(|e| anyhow!("reference model: {e}"))?;
@@ -246,16 +247,22 @@ pub fn diagnose(
     Ok(Outcome { diagnosis, reference: reference.clone(), augmented, applied: found.accepted, sigma })
 }
 
+/// Whether a held-out `cost` is above the achievable floor `floor` by more than the floor's
+/// uncertainty (2 standard errors, or `floor.min_gap_above_floor` of it), and that standard
+/// error: the noise's scatter `noise_se` and the bootstrap's own systematic error (measured on
+/// the gap-bench's tiers, `floor.systematic_uncertainty`).
+pub fn gap_above_floor(cost: f64, floor: f64, noise_se: f64, cfg: &DiagnosisConfig) -> (bool, f64) {
+    let se = noise_se.hypot(cfg.floor.systematic_uncertainty);
+    (cost - floor > (cfg.floor.min_gap_above_floor * floor).max(2.0 * se), se)
+}
+
 /// The reference's and the corrected model's held-out costs against the floors.
 fn how_far(hs: &[evaluate::Stats], floor: &evaluate::Stats, noise_se: f64, cfg: &DiagnosisConfig) -> HowFar {
-    // The floor's uncertainty: the noise's scatter and the bootstrap's own systematic error
-    // (measured on the gap-bench's tiers, `floor.systematic_uncertainty`).
-    let se = noise_se.hypot(cfg.floor.systematic_uncertainty);
     let reference_cost = hs[0].normalised();
     let corrected_cost = hs.last().map(|s| s.normalised()).unwrap_or(reference_cost);
     let achievable_floor = floor.normalised();
     // Within 2 standard errors of the floor (or the configured fraction), the reference has no gap.
-    let has_gap = reference_cost - achievable_floor > (cfg.floor.min_gap_above_floor * achievable_floor).max(2.0 * se);
+    let (has_gap, se) = gap_above_floor(reference_cost, achievable_floor, noise_se, cfg);
     // The floor is an estimate: a corrected model below it has closed the whole gap, not more.
     let share = |fl: f64| {
         let gap = reference_cost - fl.min(corrected_cost);

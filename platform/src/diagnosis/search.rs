@@ -108,6 +108,8 @@ pub struct SearchResult {
     /// Held-out stats of the reference, then after each accepted change.
     pub holdout_stats: Vec<Stats>,
     pub simulations: usize,
+    /// Why the search stopped before a round it would otherwise have run, if it did.
+    pub stopped: Option<String>,
 }
 
 /// `reference` with `changes` applied in order.
@@ -266,7 +268,34 @@ pub fn search(
     let mut holdout_stats = vec![hold_total(&hold_now)];
     sims += 2;
     let all = Change::candidates(reference);
+    let mut stopped = None;
     for round in 1..=cfg.accept.max_effects {
+        // With less held-out data than the acceptance thresholds were calibrated on, chance
+        // improvements are larger than they allow for: the search then goes on only while the
+        // model's held-out cost is above its achievable floor (estimated on the same windows,
+        // so it scales with the data). On a 50-s span of the idle rig a first change took the
+        // cost to the floor and a second "corrected" a Coulomb friction the wheels never showed.
+        if !accepted.is_empty() && holdout.windows.len() < cfg.evidence.min_holdout_windows {
+            progress(&format!("round {round}: is anything left above the achievable floor?"))?;
+            let model = prep(&build_model(reference, &accepted))?;
+            let (floor, se) = holdout.bootstrap_floor(&model, cfg.floor.draws);
+            sims += cfg.floor.draws;
+            let cost = hold_total(&hold_now).normalised();
+            let (gap, se) = super::gap_above_floor(cost, floor.normalised(), se, cfg);
+            if !gap {
+                stopped = Some(format!(
+                    "the search stopped after round {}: with {} held-out windows (fewer than the {} wanted: the acceptance \
+                     thresholds were calibrated on three times as many) it goes on only while the held-out cost is above the achievable floor, and {cost:.4} is within \
+                     {:.4} of the floor {:.4}: what is left cannot be told from noise on this much data",
+                    round - 1,
+                    holdout.windows.len(),
+                    cfg.evidence.min_holdout_windows,
+                    2.0 * se,
+                    floor.normalised()
+                ));
+                break;
+            }
+        }
         let pool: Vec<Change> =
             all.iter().copied().filter(|c| !accepted.iter().any(|a| a.change.effect == c.effect)).collect();
         if pool.is_empty() {
@@ -489,7 +518,7 @@ pub fn search(
         holdout_stats.push(hold_sum);
         candidates.extend(round_scores);
     }
-    Ok(SearchResult { accepted, report, candidates, holdout_stats, simulations: sims })
+    Ok(SearchResult { accepted, report, candidates, holdout_stats, simulations: sims, stopped })
 }
 
 fn held_names(a: &Applied) -> Vec<String> {
