@@ -145,6 +145,8 @@ pub struct PlotStat {
     pub segments: usize,
     /// Points of the model's (dashed) lines drawn.
     pub model_points: usize,
+    /// The earliest of them [s] (after a seek in a replay: how far back the model lines reach).
+    pub model_t_min: Option<f64>,
 }
 
 impl PlotStat {
@@ -158,6 +160,7 @@ impl PlotStat {
             max_step_s: 0.0,
             segments: 0,
             model_points: 0,
+            model_t_min: None,
         }
     }
 

@@ -239,6 +239,12 @@ try {
   check(worst <= 0.1, "the timeline follows the frames");
   const playing = await state();
   check(playing.replay.t_s > 2, `the position moves while playing (${playing.replay.t_s.toFixed(2)} s)`);
+  // `platform run` recorded this session without a shadow: the platform recomputes one with its
+  // model, and the replay shows it (named so) with the model's dashed lines over the recording.
+  const rc = await waitState((s) => s.model && /recomputed for this replay/.test(s.model.summary)
+    && s.plots.some((p) => p.slug === "attitude" && p.model_points > 20), 30, "the recomputed shadow in the replay");
+  figure(`replay of a batch session: "${rc.model.summary}"; attitude plot ${rc.plots.find((p) => p.slug === "attitude").model_points} dashed model points`);
+  check(rc.replaying, "the recomputed shadow is shown in the replay");
   await shot("replay-playing");
   const seeksBefore = (await state()).seeks.length;
   await click("replay_play");
@@ -278,6 +284,13 @@ try {
     const p = plotsShow(after, asked, Math.min(10, 0.8 * asked), 1.0);
     figure(`after seek ${label}: ${after.plots.map((q) => `${q.slug} ${q.points} pts ${q.t_min?.toFixed(1)}..${q.t_max?.toFixed(1)} s, step ≤ ${q.max_step_s.toFixed(2)} s`).join("; ")}`);
     check(p.ok, `plots show recorded data up to the new position, none blank or bridged (${JSON.stringify(p.bad)})`);
+    // The frame at the seek carries the model's predictions over the window before it: the
+    // dashed lines reach back as far as the measured ones (the shadow starts 5 s in).
+    const att = after.plots.find((q) => q.slug === "attitude");
+    const reach = Math.max(att.window[0], 5.5);
+    figure(`after seek ${label}: attitude model lines ${att.model_points} points from ${att.model_t_min?.toFixed(2)} s (window from ${att.window[0].toFixed(2)} s, measured from ${att.t_min?.toFixed(2)} s)`);
+    check(att.model_points > 20 && att.model_t_min !== null && att.model_t_min <= reach + 1.5,
+      `the model lines reach back to the window's start after the seek ${label}`);
     await shot(`replay-seek-${label}`);
   }
   check((await state()).dropped === droppedBefore, "replay pacing reported no dropped frames");

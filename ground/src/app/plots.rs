@@ -197,6 +197,7 @@ impl GroundApp {
                     Vec::new()
                 };
                 st.model_points = model_segs.iter().flatten().map(Vec::len).sum();
+                st.model_t_min = model_segs.iter().flatten().filter_map(|s| s.first().map(|p| p[0])).reduce(f64::min);
                 stats.push(st);
                 let unit_owned = unit.to_string();
                 let r = Plot::new(*slug)

@@ -1,6 +1,7 @@
 //! The live where-table: each channel's and each (regime, channel) cell's share of the
-//! unexplained error (Σ r² − n, the normalised squared residual above the white-noise floor of 1)
-//! over the last `horizon_s` of rig time, as [`crate::diagnosis::where_table`] splits a recording.
+//! unexplained error (Σ r² − n, the normalised squared residual above the white-noise floor of 1,
+//! counted where it is positive) over the last `horizon_s` of rig time, as
+//! [`crate::diagnosis::where_table`] splits a recording.
 
 use crate::diagnosis::where_table::REGIMES;
 use shared::channels::{CHANNELS, N_CH};
@@ -66,31 +67,32 @@ impl Horizon {
     pub fn summary(&self, now_s: f64, partial: Option<&WindowSums>, cells: usize) -> Live {
         let mut chan = [(0.0, 0usize); N_CH];
         let mut cell = [[(0.0, 0usize); N_CH]; N_REGIMES];
-        let mut cell_excess = 0.0;
         for (_, _, w) in &self.windows {
             add(&mut chan, &w.chan);
             if let Some(cs) = &w.cells {
                 for (g, row) in cs.iter().enumerate() {
                     add(&mut cell[g], row);
                 }
-                cell_excess += w.chan.iter().map(|(s, n)| s - *n as f64).sum::<f64>();
             }
         }
         if let Some(p) = partial {
             add(&mut chan, &p.chan);
         }
-        let excess: f64 = chan.iter().map(|(s, n)| s - *n as f64).sum();
-        let denom = excess.abs().max(1e-12);
+        // Shares of the error above the noise: channels (and cells) below it count as none, so
+        // the shares lie in [0, 1] and sum to 1. (Signed, a small total over channels just
+        // under the noise gave shares of 1000 %.)
+        let above = |(s, n): (f64, usize)| (s - n as f64).max(0.0);
+        let denom = chan.iter().map(|&x| above(x)).sum::<f64>().max(1e-12);
         let mean_r2 = std::array::from_fn(|c| chan[c].0 / chan[c].1.max(1) as f64);
-        let share = std::array::from_fn(|c| (chan[c].0 - chan[c].1 as f64) / denom);
-        let cdenom = cell_excess.abs().max(1e-12);
+        let share = std::array::from_fn(|c| above(chan[c]) / denom);
+        let cdenom = cell.iter().flatten().map(|&x| above(x)).sum::<f64>().max(1e-12);
         let mut regimes: Vec<RegimeShare> = (0..N_REGIMES)
             .flat_map(|g| (0..N_CH).map(move |c| (g, c)))
             .filter(|&(g, c)| cell[g][c].1 > 0)
             .map(|(g, c)| RegimeShare {
                 regime: REGIMES[g].to_string(),
                 channel: CHANNELS[c].name.to_string(),
-                share: (cell[g][c].0 - cell[g][c].1 as f64) / cdenom,
+                share: above(cell[g][c]) / cdenom,
                 mean_r2: cell[g][c].0 / cell[g][c].1 as f64,
             })
             .collect();
