@@ -907,13 +907,13 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
     assert!(status.contains("200") && text.contains("diagnose: cm_offset") && text.contains("cm_offset_m"));
 }
 
-/// A `platform run` session of the idle rig for 40 s, with the true CM offset `cm` [m]; its name.
-fn run_idle_session(dir: &Path, name: &str, cm: &str) -> String {
+/// A `platform run` session of the idle rig for `secs`, with the true CM offset `cm` [m]; its name.
+fn run_idle_session(dir: &Path, name: &str, cm: &str, secs: f64) -> String {
     let exp = dir.join(format!("{name}.toml"));
     std::fs::write(
         &exp,
         format!(
-            "name = \"{name}\"\nduration_s = 40.0\ncm_offset_m = {cm}\n[initial]\neuler_deg = [3.0, -2.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n"
+            "name = \"{name}\"\nduration_s = {secs}\ncm_offset_m = {cm}\n[initial]\neuler_deg = [3.0, -2.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n"
         ),
     )
     .expect("experiment");
@@ -947,8 +947,8 @@ fn a_session_recorded_without_a_shadow_gets_one_recomputed_on_replay() {
     use shared::channels::GYRO;
     let dir = tmp("shadow-recompute");
     std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
-    let null = run_idle_session(&dir, "idle-null", "[0.00001, -0.00001, 0.0001]");
-    let cm = run_idle_session(&dir, "idle-cm", "[0.00003, -0.00003, 0.0001]");
+    let null = run_idle_session(&dir, "idle-null", "[0.00001, -0.00001, 0.0001]", 40.0);
+    let cm = run_idle_session(&dir, "idle-cm", "[0.00003, -0.00003, 0.0001]", 40.0);
     let p = start_in(dir);
     let mut c = Client::connect(&p);
     let mut seen = Vec::new();
@@ -984,4 +984,34 @@ fn a_session_recorded_without_a_shadow_gets_one_recomputed_on_replay() {
     assert!(null_worst <= band, "the null rig stays in the band: {null_worst}");
     let (_, cm_gyro, band) = seen[1];
     assert!(cm_gyro > band, "the CM offset shows on the body rates: {cm_gyro}");
+}
+
+/// Diagnose a span of a recorded session, as the panel asks while replaying: a 60-s `platform
+/// run` session of the idle rig whose centre of mass is 3× further off sideways, diagnosed from
+/// 5 s to its end against the serve's nominal model; the report is served.
+#[test]
+fn diagnose_a_span_of_a_recorded_session_names_the_effect() {
+    let dir = tmp("diagnose-session");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let cm = run_idle_session(&dir, "idle-cm60", "[0.00003, -0.00003, 0.0001]", 60.0);
+    let p = start_in(dir);
+    let mut c = Client::connect(&p);
+    c.operator(&p);
+    c.send(json!({"type": "diagnose", "span": {"source": "session", "session": cm, "t0_s": 5.0, "t1_s": 60.0}, "split": "interleaved"}));
+    let m = c.until(180.0, "the diagnosis finished", |v| {
+        v["type"] == "diagnosis" && v["status"]["state"] != "running" && v["status"]["span"]["source"] == "session"
+    });
+    let st = &m["status"];
+    let accepted: Vec<&str> =
+        st["result"]["accepted"].as_array().map(|a| a.iter().filter_map(|x| x["label"].as_str()).collect()).unwrap_or_default();
+    println!(
+        "diagnosis of {cm} 5-60 s: {} after {} s, accepted {accepted:?}; {}",
+        st["state"], st["elapsed_s"], st["result"]["how_far"]
+    );
+    assert_eq!(st["state"], "done", "{st}");
+    assert!(accepted.contains(&"cm_offset:mis_set"), "names the centre-of-mass offset: {accepted:?}");
+    let url = st["result"]["report_url"].as_str().expect("report url").to_string();
+    let (status, _, body) = http(p.port, "GET", &url, &[]);
+    println!("report {url}: {status}, {} bytes", body.len());
+    assert!(status.contains("200"), "{status}");
 }

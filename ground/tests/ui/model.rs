@@ -215,3 +215,39 @@ fn a_recomputed_shadow_is_named_as_such_in_replay() {
     println!("{t}");
     assert!(t.contains("gap in wheel_speed_2") && !t.contains("revision"));
 }
+
+/// While replaying, Diagnose asks for the span the plots show of the replayed session: the
+/// window before the replay position.
+#[test]
+fn diagnose_while_replaying_sends_the_plotted_span_of_the_session() {
+    use shared::protocol::{DiagnoseSpan, Split};
+    let mut app = fed_app(100);
+    app.apply(ServerMessage::Replay {
+        session: "run-1.mcap".into(),
+        playing: false,
+        speed: 1.0,
+        t_s: 95.0,
+        duration_s: 120.0,
+    });
+    let mut h = harness(app);
+    h.run();
+    for s in ["Live rig", "Connection and role", "Gains (Eq. 11)", "Attitude set-point"] {
+        h.get_by_label(s).click();
+        h.run();
+    }
+    h.get_by_label("Diagnose and apply").click();
+    h.run();
+    h.get_by_label_contains("span: what the plots show of the replayed session");
+    h.get_by_label("Diagnose").click();
+    h.run();
+    let sent = last_sent(h.state()).cloned();
+    println!("sent: {sent:?}");
+    match sent {
+        Some(ClientMessage::Diagnose { span: DiagnoseSpan::Session { session, t0_s, t1_s }, split }) => {
+            assert_eq!(session, "run-1.mcap");
+            assert_eq!(split, Split::Interleaved);
+            assert!((t1_s - 95.0).abs() < 1e-9 && t0_s < t1_s && t0_s >= 0.0, "{t0_s}..{t1_s}");
+        }
+        other => panic!("expected a session span, sent {other:?}"),
+    }
+}
