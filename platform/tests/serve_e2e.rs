@@ -1002,8 +1002,10 @@ fn diagnose_a_span_of_a_recorded_session_names_the_effect() {
         v["type"] == "diagnosis" && v["status"]["state"] != "running" && v["status"]["span"]["source"] == "session"
     });
     let st = &m["status"];
-    let accepted: Vec<&str> =
-        st["result"]["accepted"].as_array().map(|a| a.iter().filter_map(|x| x["label"].as_str()).collect()).unwrap_or_default();
+    let accepted: Vec<&str> = st["result"]["accepted"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x["label"].as_str()).collect())
+        .unwrap_or_default();
     println!(
         "diagnosis of {cm} 5-60 s: {} after {} s, accepted {accepted:?}; {}",
         st["state"], st["elapsed_s"], st["result"]["how_far"]

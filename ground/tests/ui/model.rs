@@ -106,6 +106,18 @@ fn a_model_inside_the_noise_band_says_so_and_replayed_frames_stay_out_of_live() 
     assert!(t.contains("1.10"));
 }
 
+/// Opens "Diagnose and apply", folding the sections above it first so the panel is on screen (a
+/// click lands only on what is shown).
+fn open_diagnose_panel(h: &mut egui_kittest::Harness<'static, ground::app::GroundApp>) {
+    h.run();
+    for s in ["Live rig", "Connection and role", "Gains (Eq. 11)", "Attitude set-point"] {
+        h.get_by_label(s).click();
+        h.run();
+    }
+    h.get_by_label("Diagnose and apply").click();
+    h.run();
+}
+
 /// Diagnose and apply: the operator's click sends `diagnose` for the live rig's last 120 s
 /// (interleaved, the recommended split); the result shows the change with its parameters, and
 /// "Apply to the shadow" sends `apply_model`. A viewer's panel is greyed out.
@@ -116,14 +128,7 @@ fn diagnose_sends_the_span_and_apply_sends_apply_model() {
         FrictionCurveView, FrictionPoint, Split,
     };
     let mut h = harness(fed_app(100));
-    h.run();
-    // Fold the sections above so the panel is on screen (a click lands only on what is shown).
-    for s in ["Live rig", "Connection and role", "Gains (Eq. 11)", "Attitude set-point"] {
-        h.get_by_label(s).click();
-        h.run();
-    }
-    h.get_by_label("Diagnose and apply").click();
-    h.run();
+    open_diagnose_panel(&mut h);
     h.get_by_label("Diagnose").click();
     h.run();
     println!("sent: {:?}", last_sent(h.state()));
@@ -199,13 +204,7 @@ fn diagnose_sends_the_span_and_apply_sends_apply_model() {
 #[test]
 fn a_recomputed_shadow_is_named_as_such_in_replay() {
     let mut app = fed_app(100);
-    app.apply(ServerMessage::Replay {
-        session: "run-1.mcap".into(),
-        playing: true,
-        speed: 1.0,
-        t_s: 5.0,
-        duration_s: 40.0,
-    });
+    app.apply(replay_state(5.0, true));
     let mut f = shadow(5.0);
     f.recomputed = true;
     app.apply(ServerMessage::Shadow { replay: true, frame: Box::new(f) });
@@ -222,21 +221,9 @@ fn a_recomputed_shadow_is_named_as_such_in_replay() {
 fn diagnose_while_replaying_sends_the_plotted_span_of_the_session() {
     use shared::protocol::{DiagnoseSpan, Split};
     let mut app = fed_app(100);
-    app.apply(ServerMessage::Replay {
-        session: "run-1.mcap".into(),
-        playing: false,
-        speed: 1.0,
-        t_s: 95.0,
-        duration_s: 120.0,
-    });
+    app.apply(replay_state(95.0, false));
     let mut h = harness(app);
-    h.run();
-    for s in ["Live rig", "Connection and role", "Gains (Eq. 11)", "Attitude set-point"] {
-        h.get_by_label(s).click();
-        h.run();
-    }
-    h.get_by_label("Diagnose and apply").click();
-    h.run();
+    open_diagnose_panel(&mut h);
     h.get_by_label_contains("span: what the plots show of the replayed session");
     h.get_by_label("Diagnose").click();
     h.run();
@@ -244,7 +231,7 @@ fn diagnose_while_replaying_sends_the_plotted_span_of_the_session() {
     println!("sent: {sent:?}");
     match sent {
         Some(ClientMessage::Diagnose { span: DiagnoseSpan::Session { session, t0_s, t1_s }, split }) => {
-            assert_eq!(session, "run-1.mcap");
+            assert_eq!(session, SESSION);
             assert_eq!(split, Split::Interleaved);
             assert!((t1_s - 95.0).abs() < 1e-9 && t0_s < t1_s && t0_s >= 0.0, "{t0_s}..{t1_s}");
         }
