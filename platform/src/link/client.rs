@@ -195,7 +195,9 @@ impl Client {
                     return;
                 };
                 let hub = self.hub.clone();
-                let recompute = hub.recompute_setup();
+                // The session being recorded now gets the live shadow's frames recorded, not a
+                // recomputation (in its first seconds it has none yet).
+                let recompute = if session == hub.live_session { None } else { hub.recompute_setup() };
                 match tokio::task::spawn_blocking(move || {
                     super::replay::ClientReplay::open(&hub.indexes, &path, recompute)
                 })
