@@ -1017,3 +1017,48 @@ fn diagnose_a_span_of_a_recorded_session_names_the_effect() {
     println!("report {url}: {status}, {} bytes", body.len());
     assert!(status.contains("200"), "{status}");
 }
+
+/// A session whose shadow cannot be recomputed (flown with a flight configuration that is gone,
+/// so the flight software cannot be re-run) replays all the same, and the client is told why.
+#[test]
+fn a_shadow_that_cannot_be_recomputed_is_explained() {
+    let dir = tmp("shadow-recompute-fails");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let flight = dir.join("lab-flight.toml");
+    // The shipped one, its neighbours named by absolute path.
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    let mut text = include_str!("../../assets/flight.toml").to_string();
+    for f in ["iacs.toml", "fsw_control.toml", "fsw_estimation.toml"] {
+        text = text.replace(&format!("\"{f}\""), &format!("{:?}", assets.join(f).display().to_string()));
+    }
+    std::fs::write(&flight, text).expect("flight.toml");
+    let exp = dir.join("gone.toml");
+    std::fs::write(&exp, "name = \"gone\"\nduration_s = 10.0\n").expect("experiment");
+    let st = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .args(["run", "--quiet", "--experiment"])
+        .arg(&exp)
+        .arg("--flight")
+        .arg(&flight)
+        .arg("--out")
+        .arg(dir.join("sessions"))
+        .status()
+        .expect("run");
+    assert!(st.success());
+    std::fs::remove_file(&flight).expect("remove the flight configuration");
+    let name = std::fs::read_dir(dir.join("sessions"))
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .find(|f| f.starts_with("gone-"))
+        .expect("the session");
+    let p = start_in(dir);
+    let mut c = Client::connect(&p);
+    c.send(json!({"type": "replay_open", "session": name}));
+    c.until(10.0, "the replay state", |v| v["type"] == "replay");
+    c.send(json!({"type": "replay_control", "control": {"action": "play"}}));
+    let e = c.until(20.0, "the reason there is no shadow", |v| v["type"] == "error");
+    println!("{}", e["reason"]);
+    let reason = e["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("could not be recomputed") && reason.contains("flight configuration"), "{reason}");
+    c.until(10.0, "replayed telemetry all the same", |v| v["type"] == "telemetry" && v["replay"] == true);
+}

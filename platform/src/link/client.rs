@@ -455,6 +455,9 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                         for f in r.shadow_frames() {
                             let _ = c.tx.try_send(ServerMessage::Shadow { replay: true, frame: Box::new(f) });
                         }
+                        if let Some(reason) = r.shadow_problem() {
+                            let _ = c.tx.try_send(ServerMessage::Error { reason });
+                        }
                     }
                     // Due one tick early, so that no two states are more than the period apart.
                     let due = c.replay_state_sent.elapsed().as_secs_f64()

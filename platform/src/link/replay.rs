@@ -92,6 +92,8 @@ pub struct ClientReplay {
     /// The plotted span before the last seek [s]: the shadow frame sent at it carries the model's
     /// predictions over that span.
     backfill_s: f64,
+    /// Whether the client has been told that the shadow could not be recomputed.
+    problem_told: bool,
 }
 
 impl ClientReplay {
@@ -107,7 +109,14 @@ impl ClientReplay {
             None => ShadowSource::None,
         };
         let cursor = ReplayCursor::new(index, topics::TELEMETRY).map_err(|e| e.to_string())?;
-        Ok(ClientReplay { session: String::new(), cursor, shadow_sent_t: None, shadow, backfill_s: 0.0 })
+        Ok(ClientReplay {
+            session: String::new(),
+            cursor,
+            shadow_sent_t: None,
+            shadow,
+            backfill_s: 0.0,
+            problem_told: false,
+        })
     }
 
     pub fn named(mut self, session: String) -> ClientReplay {
@@ -217,6 +226,21 @@ impl ClientReplay {
 }
 
 impl ClientReplay {
+    /// Once: why this replay has no (or only part of a) shadow, when its recomputation failed.
+    pub fn shadow_problem(&mut self) -> Option<String> {
+        let ShadowSource::Recomputed(r) = &self.shadow else { return None };
+        if self.problem_told || !r.is_done() {
+            return None;
+        }
+        let e = r.error()?;
+        self.problem_told = true;
+        Some(format!(
+            "replay: the shadow model could not be recomputed for {} ({} frames computed): {e}",
+            self.session,
+            r.len()
+        ))
+    }
+
     /// The last shadow frame at or before `now`, its series replaced by the predictions of every
     /// frame over the `backfill_s` before it (thinned to [`MAX_BACKFILL_SAMPLES`]).
     fn backfilled(&self, now: f64) -> Option<ShadowFrame> {

@@ -73,7 +73,8 @@ impl Recomputed {
                 }
             }
         })
-        .map_err(|e| e.to_string())?;
+        // With its causes ("…: the flight configuration it was flown with: cannot read …").
+        .map_err(|e| format!("{e:#}"))?;
         lock(&self.frames).append(&mut batch);
         Ok(())
     }
