@@ -137,18 +137,20 @@ fn rerun(
     }
     let period = flight.executive.period_s;
     let fsw = FlightSoftware::new(flight).map_err(|e| anyhow!("flight software: {e}"))?;
-    let mut ex = Executive::new(ReplayRig::new(inputs.clone(), period), fsw, None);
+    // The rig takes the inputs themselves (an hour's are ~0.2 GB): only their times stay here.
+    let times: Vec<f64> = inputs.iter().map(|r| r.t_s).collect();
+    let mut ex = Executive::new(ReplayRig::new(inputs, period), fsw, None);
     let mut c = 0;
-    for (k, raw) in inputs.iter().enumerate() {
+    for (k, &t_s) in times.iter().enumerate() {
         let mut cmds = Vec::new();
-        while c < commands.len() && commands[c].t_s == raw.t_s {
+        while c < commands.len() && commands[c].t_s == t_s {
             let (source, command) = (commands[c].source.clone(), commands[c].command.clone());
             cmds.push(Incoming { seq: c as u64, source, command });
             c += 1;
         }
         // The timing a frame carries is the loop's, not the flight software's (it only copies
         // it into the frame): the recorded frame's of this tick, where there is one.
-        let timing = recorded.get(&tick_key(raw.t_s)).map(|t| t.timing).unwrap_or_default();
+        let timing = recorded.get(&tick_key(t_s)).map(|t| t.timing).unwrap_or_default();
         let r = ex.tick(cmds, timing)?;
         f(k, &r.outputs, &r.telemetry);
     }
