@@ -374,23 +374,36 @@ fn bad_input_is_answered_and_changes_nothing() {
     c.alive();
 }
 
-fn record_session(dir: &Path) -> String {
-    let exp = dir.join("exp.toml");
-    std::fs::write(
-        &exp,
-        "name = \"replayme\"\nduration_s = 6.0\n[initial]\neuler_deg = [5.0, 0.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n[[at]]\nt_s = 0.0\ndo = { command = \"set_mode\", mode = \"rw\" }\n",
-    )
-    .expect("experiment");
+/// `platform run` of the experiment `toml` (named `name`, with more arguments `extra`) into
+/// `dir/sessions`; the session's file name.
+fn run_experiment(dir: &Path, name: &str, toml: &str, extra: &[&std::ffi::OsStr]) -> String {
+    let exp = dir.join(format!("{name}.toml"));
+    std::fs::write(&exp, toml).expect("experiment");
+    let out = dir.join("sessions");
     let st = Command::new(env!("CARGO_BIN_EXE_platform"))
         .args(["run", "--quiet", "--experiment"])
         .arg(&exp)
+        .args(extra)
         .arg("--out")
-        .arg(dir.join("sessions"))
+        .arg(&out)
         .status()
         .expect("run");
     assert!(st.success());
-    let f = std::fs::read_dir(dir.join("sessions")).expect("dir").flatten().next().expect("session").file_name();
-    f.to_string_lossy().to_string()
+    std::fs::read_dir(&out)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .find(|f| f.starts_with(&format!("{name}-")))
+        .expect("the session file")
+}
+
+fn record_session(dir: &Path) -> String {
+    run_experiment(
+        dir,
+        "replayme",
+        "name = \"replayme\"\nduration_s = 6.0\n[initial]\neuler_deg = [5.0, 0.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n[[at]]\nt_s = 0.0\ndo = { command = \"set_mode\", mode = \"rw\" }\n",
+        &[],
+    )
 }
 
 #[test]
@@ -909,30 +922,15 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
 
 /// A `platform run` session of the idle rig for `secs`, with the true CM offset `cm` [m]; its name.
 fn run_idle_session(dir: &Path, name: &str, cm: &str, secs: f64) -> String {
-    let exp = dir.join(format!("{name}.toml"));
-    std::fs::write(
-        &exp,
-        format!(
+    let f = run_experiment(
+        dir,
+        name,
+        &format!(
             "name = \"{name}\"\nduration_s = {secs}\ncm_offset_m = {cm}\n[initial]\neuler_deg = [3.0, -2.0, 0.0]\ngimbal_deg = [90.0, 90.0, 90.0, 90.0]\n"
         ),
-    )
-    .expect("experiment");
-    let out = dir.join("sessions");
-    let st = Command::new(env!("CARGO_BIN_EXE_platform"))
-        .args(["run", "--quiet", "--experiment"])
-        .arg(&exp)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .expect("run");
-    assert!(st.success());
-    let f = std::fs::read_dir(&out)
-        .expect("dir")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .find(|f| f.contains(name))
-        .expect("the session file");
-    let s = platform::session::Session::open(&out.join(&f)).expect("session");
+        &[],
+    );
+    let s = platform::session::Session::open(&dir.join("sessions").join(&f)).expect("session");
     let recorded = s.messages_as::<shared::shadow::ShadowFrame>("/shadow").map_or(0, |m| m.count());
     assert_eq!(recorded, 0, "a batch session records no shadow");
     f
@@ -1032,25 +1030,13 @@ fn a_shadow_that_cannot_be_recomputed_is_explained() {
         text = text.replace(&format!("\"{f}\""), &format!("{:?}", assets.join(f).display().to_string()));
     }
     std::fs::write(&flight, text).expect("flight.toml");
-    let exp = dir.join("gone.toml");
-    std::fs::write(&exp, "name = \"gone\"\nduration_s = 10.0\n").expect("experiment");
-    let st = Command::new(env!("CARGO_BIN_EXE_platform"))
-        .args(["run", "--quiet", "--experiment"])
-        .arg(&exp)
-        .arg("--flight")
-        .arg(&flight)
-        .arg("--out")
-        .arg(dir.join("sessions"))
-        .status()
-        .expect("run");
-    assert!(st.success());
+    let name = run_experiment(
+        &dir,
+        "gone",
+        "name = \"gone\"\nduration_s = 10.0\n",
+        &["--flight".as_ref(), flight.as_os_str()],
+    );
     std::fs::remove_file(&flight).expect("remove the flight configuration");
-    let name = std::fs::read_dir(dir.join("sessions"))
-        .expect("dir")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .find(|f| f.starts_with("gone-"))
-        .expect("the session");
     let p = start_in(dir);
     let mut c = Client::connect(&p);
     c.send(json!({"type": "replay_open", "session": name}));
