@@ -185,7 +185,6 @@ impl ClientReplay {
     /// an open or a seek, the one at or before the position (after a seek, carrying the model's
     /// predictions over the plotted span before it); then each one the clock passes.
     pub fn shadow_frames(&mut self) -> Vec<ShadowFrame> {
-        let index = self.cursor.index().clone();
         let now = self.cursor.position_s();
         if self.shadow_sent_t.is_none()
             && self.backfill_s > 0.0
@@ -194,23 +193,9 @@ impl ClientReplay {
             self.shadow_sent_t = Some(f.t_s);
             return vec![f];
         }
-        let mut frames: Vec<ShadowFrame> = match (&self.shadow, self.shadow_sent_t) {
-            (ShadowSource::None, _) => return Vec::new(),
-            (_, Some(t)) if now <= t => Vec::new(),
-            (ShadowSource::Recorded, None) => index
-                .last_at_or_before(topics::SHADOW, now)
-                .ok()
-                .flatten()
-                .and_then(|f| f.decode().ok())
-                .into_iter()
-                .collect(),
-            // Strictly after the last one sent: a microsecond past it (log times are whole ns).
-            (ShadowSource::Recorded, Some(t)) => match index.messages_between(topics::SHADOW, t + 1e-6, now) {
-                Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
-                Err(_) => Vec::new(),
-            },
-            (ShadowSource::Recomputed(r), None) => r.at_or_before(now).into_iter().collect(),
-            (ShadowSource::Recomputed(r), Some(t)) => r.between(t, now),
+        let mut frames: Vec<ShadowFrame> = match self.shadow_sent_t {
+            None => self.frame_at_or_before(now).into_iter().collect(),
+            Some(t) => self.frames_between(t, now),
         };
         // At high replay speeds the newest few (a fast replay thins them as it thins telemetry).
         frames.drain(..frames.len().saturating_sub(MAX_SHADOW_FRAMES_PER_STEP));
@@ -245,14 +230,7 @@ impl ClientReplay {
     /// frame over the `backfill_s` before it (thinned to [`MAX_BACKFILL_SAMPLES`]).
     fn backfilled(&self, now: f64) -> Option<ShadowFrame> {
         let t0 = (now - self.backfill_s).max(0.0);
-        let frames: Vec<ShadowFrame> = match &self.shadow {
-            ShadowSource::None => return None,
-            ShadowSource::Recorded => match self.cursor.index().messages_between(topics::SHADOW, t0, now) {
-                Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
-                Err(_) => return None,
-            },
-            ShadowSource::Recomputed(r) => r.between(t0, now),
-        };
+        let frames = self.frames_between(t0, now);
         let samples: Vec<_> = frames.iter().flat_map(|f| f.series.iter()).filter(|s| s.t_s > t0).cloned().collect();
         let mut last = frames.into_iter().last()?;
         let n = samples.len();
@@ -265,6 +243,35 @@ impl ClientReplay {
             samples
         };
         Some(last)
+    }
+
+    /// The shadow frame at or before `t_s`, recorded or recomputed.
+    fn frame_at_or_before(&self, t_s: f64) -> Option<ShadowFrame> {
+        match &self.shadow {
+            ShadowSource::None => None,
+            ShadowSource::Recorded => {
+                self.cursor.index().last_at_or_before(topics::SHADOW, t_s).ok().flatten().and_then(|f| f.decode().ok())
+            }
+            ShadowSource::Recomputed(r) => r.at_or_before(t_s),
+        }
+    }
+
+    /// The shadow frames with `after_s < t <= upto_s`, recorded or recomputed, in time order.
+    fn frames_between(&self, after_s: f64, upto_s: f64) -> Vec<ShadowFrame> {
+        if upto_s <= after_s {
+            return Vec::new();
+        }
+        match &self.shadow {
+            ShadowSource::None => Vec::new(),
+            // Strictly after: a microsecond past it (log times are whole ns).
+            ShadowSource::Recorded => {
+                match self.cursor.index().messages_between(topics::SHADOW, after_s + 1e-6, upto_s) {
+                    Ok(m) => m.filter_map(|f| f.ok().and_then(|f| f.decode().ok())).collect(),
+                    Err(_) => Vec::new(),
+                }
+            }
+            ShadowSource::Recomputed(r) => r.between(after_s, upto_s),
+        }
     }
 
     fn recomputing(&self) -> bool {
