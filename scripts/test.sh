@@ -64,6 +64,9 @@ phase "browser journey"
 # Model vs rig in the browser: a gap made on purpose, Diagnose, Apply (screenshots in target/browser-model/).
 phase "Model vs rig browser journey"
 (cd tests/browser && node model.mjs)
+# A session opened by URL the way Foxglove does: the official TypeScript MCAP reader over Range requests.
+phase "session by URL with the official TypeScript MCAP reader"
+(cd tests/browser && node foxglove.mjs)
 # Headless ground station against a served platform: a PNG and the frame time.
 phase "headless ground station"
 mkdir -p target/headless
