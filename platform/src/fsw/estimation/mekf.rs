@@ -227,9 +227,18 @@ fn normalised(q: &Quaternion<f64>) -> Quaternion<f64> {
     if q.w < 0.0 { -q } else { q }
 }
 
+/// The symmetric matrix whose upper triangle is `f(i, j)`, `i ≤ j`.
 #[inline]
-fn symmetrise(p: &mut Matrix6<f64>) {
-    *p = (*p + p.transpose()) * 0.5;
+fn symmetric_from_upper(f: impl Fn(usize, usize) -> f64) -> Matrix6<f64> {
+    let mut m = Matrix6::zeros();
+    for j in 0..6 {
+        for i in 0..=j {
+            let v = f(i, j);
+            m[(i, j)] = v;
+            m[(j, i)] = v;
+        }
+    }
+    m
 }
 
 fn finite3(v: &Vector3<f64>) -> bool {
@@ -339,11 +348,13 @@ impl Mekf {
         let q12 = -su2 * h * h / 2.0;
         let q22 = su2 * h;
         let id = Matrix3::identity();
-        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&(n11 + id * q11));
+        // `P` comes in exactly symmetric (every update mirrors it), so of the new blocks only
+        // `P₁₁` needs symmetrising: the others are copies of each other or already symmetric.
+        let p11 = n11 + id * q11;
+        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&((p11 + p11.transpose()) * 0.5));
         self.p.fixed_view_mut::<3, 3>(0, 3).copy_from(&(b + id * q12));
         self.p.fixed_view_mut::<3, 3>(3, 0).copy_from(&(b + id * q12).transpose());
         self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&(p22 + id * q22));
-        symmetrise(&mut self.p);
     }
 
     /// One gated measurement update with innovation `eps`, attitude sensitivity `h_att` and noise
@@ -369,8 +380,12 @@ impl Mekf {
         // K = P Hᵀ S⁻¹ (S symmetric).
         let k = ph * chol.inverse();
         let dx = ph * s_inv_eps;
-        let a = self.p - k * ph.transpose();
-        let p = a - (a.fixed_columns::<3>(0) * h_att.transpose()) * k.transpose() + k * k.transpose() * r;
+        // Both `A` and the Joseph form are symmetric: each is computed on its upper triangle and
+        // mirrored (which also keeps `P` exactly symmetric). `A − (A Hᵀ) Kᵀ + r K Kᵀ` is taken
+        // as `A − G Kᵀ` with `G = A Hᵀ − r K`: one 6×6 product instead of two.
+        let a = symmetric_from_upper(|i, j| self.p[(i, j)] - k.row(i).dot(&ph.row(j)));
+        let g = a.fixed_columns::<3>(0) * h_att.transpose() - k * r;
+        let p = symmetric_from_upper(|i, j| a[(i, j)] - g.row(i).dot(&k.row(j)));
         let dtheta = Vector3::new(dx[0], dx[1], dx[2]);
         let q = normalised(&(self.q * rotation_quat(&dtheta)));
         let bias = self.bias + Vector3::new(dx[3], dx[4], dx[5]);
@@ -381,7 +396,6 @@ impl Mekf {
         self.q = q;
         self.bias = bias;
         self.p = p;
-        symmetrise(&mut self.p);
         Some(Update::Accepted(nis))
     }
 

@@ -245,6 +245,9 @@ impl Recorder {
             .compression_level(config.compression_level)
             // Chunks are closed by this recorder's rules, not by mcap's size target.
             .chunk_size(None)
+            // zstd on this thread. mcap's default starts a zstd worker per physical core, which
+            // then competes with the control loop and the recorder itself for the cores.
+            .compression_threads(0)
             .calculate_chunk_crcs(config.chunk_crcs)
             .calculate_data_section_crc(config.chunk_crcs)
             .library(format!("iacs-platform/{} ({})", env!("CARGO_PKG_VERSION"), mcap::LIBRARY_IDENTIFIER));
