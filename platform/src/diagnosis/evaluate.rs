@@ -22,6 +22,7 @@ use shared::rig::N_UNITS;
 use std::f64::consts::PI;
 
 mod floor;
+pub mod noise;
 
 /// A model ready to simulate.
 pub struct Prepared {
@@ -78,7 +79,8 @@ pub fn wrap(a: f64) -> f64 {
 }
 
 /// Each channel's white-noise σ over `logs`: the median absolute first difference / (√2 · 0.6745)
-/// (robust to the signal, which changes little from one 5 ms tick to the next), floored.
+/// (robust to the signal, which changes little from one 5 ms tick to the next), the median read
+/// between counts where the readings are quantised ([`noise::grouped_median`]), floored.
 pub fn noise_sigma(logs: &[Log], floor: &NoiseFloorConfig) -> [f64; N_CH] {
     noise_sigma_of(&logs.iter().map(|l| l.y.as_slice()).collect::<Vec<_>>(), floor)
 }
@@ -95,12 +97,7 @@ pub fn noise_sigma_of(runs: &[&[[f64; N_CH]]], floor: &NoiseFloorConfig) -> [f64
                 })
             })
             .collect();
-        let mad = if d.is_empty() {
-            0.0
-        } else {
-            let m = d.len() / 2;
-            *d.select_nth_unstable_by(m, f64::total_cmp).1
-        };
+        let sigma = noise::sigma_from_abs_differences(&mut d);
         let f = match c {
             _ if c < ATT => floor.gyro_rad_s,
             _ if c < WHEEL => floor.attitude_rad,
@@ -108,7 +105,7 @@ pub fn noise_sigma_of(runs: &[&[[f64; N_CH]]], floor: &NoiseFloorConfig) -> [f64
             _ if c < GAMMA_DOT => floor.gimbal_rad,
             _ => floor.gimbal_rate_rad_s,
         };
-        (mad / (std::f64::consts::SQRT_2 * 0.6745)).max(f)
+        sigma.max(f)
     })
 }
 
