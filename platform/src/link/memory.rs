@@ -32,3 +32,18 @@ fn trim() {
 /// Other allocators return memory themselves.
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
 fn trim() {}
+
+#[cfg(test)]
+mod tests {
+    use crate::link::LinkConfig;
+
+    #[test]
+    fn the_trim_period_comes_from_link_toml_and_a_negative_one_is_refused() {
+        let cfg = LinkConfig::parse(LinkConfig::DEFAULT_TOML).expect("assets/link.toml");
+        assert_eq!(cfg.memory_trim_period_s, 60.0);
+        let bad = LinkConfig::DEFAULT_TOML.replace("memory_trim_period_s = 60.0", "memory_trim_period_s = -1.0");
+        let err = LinkConfig::parse(&bad).expect_err("a negative period").to_string();
+        println!("{err}");
+        assert!(err.contains("link.memory_trim_period_s"), "{err}");
+    }
+}
