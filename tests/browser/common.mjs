@@ -1,8 +1,8 @@
 // What the browser scripts share: a fresh `platform serve` on a free port serving the web
 // bundle, and Debian's Chromium headless (never a downloaded browser) with a fresh profile.
 import { chromium } from "playwright-core";
-import { spawn } from "node:child_process";
-import { readFileSync } from "node:fs";
+import { spawn, spawnSync } from "node:child_process";
+import { readFileSync, readdirSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
 import { PNG } from "pngjs";
 
@@ -20,6 +20,22 @@ export async function startPlatform(bin, args, cwd) {
     setTimeout(() => no(new Error("platform did not start")), 30000);
   });
   return { platform, port };
+}
+
+// An experiment (docs/experiments.md) written to `file` and flown by `bin run` into `dir`; returns
+// the recorded session's file name. `at` lists [t_s, the command as TOML inline table].
+export function recordSession(bin, root, dir, file, { name, description, duration_s, seed, euler_deg, gimbal_deg, at }) {
+  const list = (v) => `[${v.map((x) => x.toFixed(1)).join(", ")}]`;
+  let toml = `name = "${name}"\ndescription = "${description}"\nduration_s = ${duration_s.toFixed(1)}\nseed = ${seed}\n`;
+  toml += `[initial]\neuler_deg = ${list(euler_deg)}\ngimbal_deg = ${list(gimbal_deg)}\n`;
+  for (const [t, command] of at) toml += `[[at]]\nt_s = ${t.toFixed(1)}\ndo = ${command}\n`;
+  writeFileSync(file, toml);
+  const before = new Set(readdirSync(dir));
+  const run = spawnSync(bin, ["run", "--quiet", "--experiment", file, "--out", dir], { cwd: root, encoding: "utf8" });
+  if (run.status !== 0) throw new Error(`platform run ${file} failed: ${run.stderr}`);
+  const made = readdirSync(dir).find((f) => !before.has(f) && f.startsWith(name + "-") && f.endsWith(".mcap"));
+  if (!made) throw new Error(`platform run ${file} recorded no session in ${dir}`);
+  return made;
 }
 
 // Chromium headless on the profile folder `profile`, rendering through SwiftShader's WebGL2.

@@ -16,8 +16,7 @@
 // during the replay; back to live. Screenshots go to target/browser-e2e/.
 //
 // Usage: node e2e.mjs  (after scripts/build-web.sh and a build of the platform binary)
-import { spawnSync } from "node:child_process";
-import { launchChromium, pageDriver, reporter, startPlatform } from "./common.mjs";
+import { launchChromium, pageDriver, recordSession, reporter, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -49,28 +48,15 @@ function softFail(msg) {
 // 1. An earlier session to replay: 40 s in RW from a tilt, set-point steps at 12 s and 26 s,
 // so the recording moves and a seek lands somewhere recognisable.
 mkdirSync(sessions, { recursive: true });
-const exp = join(work, "earlier.toml");
-writeFileSync(exp, `name = "earlier"
-description = "browser e2e: a recorded session to replay"
-duration_s = 40.0
-seed = 3
-[initial]
-euler_deg = [8.0, -4.0, 0.0]
-gimbal_deg = [90.0, 90.0, 90.0, 90.0]
-[[at]]
-t_s = 0.0
-do = { command = "set_mode", mode = "rw" }
-[[at]]
-t_s = 12.0
-do = { command = "set_attitude_target", euler_deg = [0.0, 0.0, 30.0] }
-[[at]]
-t_s = 26.0
-do = { command = "set_attitude_target", euler_deg = [0.0, 0.0, -20.0] }
-`);
-const rec = spawnSync(bin, ["run", "--quiet", "--experiment", exp, "--out", sessions], { cwd: root, encoding: "utf8" });
-if (rec.status !== 0) fail("platform run failed: " + rec.stderr);
-const earlier = readdirSync(sessions).find((f) => f.startsWith("earlier-") && f.endsWith(".mcap"));
-if (!earlier) fail("no earlier session recorded");
+const earlier = recordSession(bin, root, sessions, join(work, "earlier.toml"), {
+  name: "earlier", description: "browser e2e: a recorded session to replay", duration_s: 40, seed: 3,
+  euler_deg: [8, -4, 0], gimbal_deg: [90, 90, 90, 90],
+  at: [
+    [0, '{ command = "set_mode", mode = "rw" }'],
+    [12, '{ command = "set_attitude_target", euler_deg = [0.0, 0.0, 30.0] }'],
+    [26, '{ command = "set_attitude_target", euler_deg = [0.0, 0.0, -20.0] }'],
+  ],
+});
 console.log("recorded", earlier);
 
 // 2. A fresh platform.

@@ -13,11 +13,10 @@
 // Run: node foxglove.mjs (PLATFORM_BIN to pick the binary; default target/debug/platform).
 import { McapIndexedReader } from "@mcap/core";
 import { loadDecompressHandlers } from "@mcap/support";
-import { spawnSync } from "node:child_process";
-import { mkdirSync, mkdtempSync, readdirSync, statSync, writeFileSync } from "node:fs";
+import { mkdirSync, mkdtempSync, statSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
-import { reporter, startPlatform } from "./common.mjs";
+import { recordSession, reporter, startPlatform } from "./common.mjs";
 
 const root = resolve(import.meta.dirname, "../..");
 const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
@@ -27,25 +26,14 @@ mkdirSync(sessions, { recursive: true });
 const { figure, fail, check } = reporter();
 
 // 1. A 120-s batch session (RW, a set-point step), as a researcher would have from `platform run`.
-const exp = join(work, "foxglove.toml");
-writeFileSync(exp, `name = "foxglove"
-description = "a session opened by URL with the official MCAP reader"
-duration_s = 120.0
-seed = 5
-[initial]
-euler_deg = [4.0, -2.0, 0.0]
-gimbal_deg = [90.0, 90.0, 90.0, 90.0]
-[[at]]
-t_s = 0.0
-do = { command = "set_mode", mode = "rw" }
-[[at]]
-t_s = 30.0
-do = { command = "set_attitude_target", euler_deg = [0.0, 0.0, 20.0] }
-`);
-const rec = spawnSync(bin, ["run", "--quiet", "--experiment", exp, "--out", sessions], { cwd: root, encoding: "utf8" });
-if (rec.status !== 0) fail("platform run failed: " + rec.stderr);
-const file = readdirSync(sessions).find((f) => f.startsWith("foxglove-") && f.endsWith(".mcap"));
-if (!file) fail("no session recorded");
+const file = recordSession(bin, root, sessions, join(work, "foxglove.toml"), {
+  name: "foxglove", description: "a session opened by URL with the official MCAP reader", duration_s: 120, seed: 5,
+  euler_deg: [4, -2, 0], gimbal_deg: [90, 90, 90, 90],
+  at: [
+    [0, '{ command = "set_mode", mode = "rw" }'],
+    [30, '{ command = "set_attitude_target", euler_deg = [0.0, 0.0, 20.0] }'],
+  ],
+});
 const fileBytes = statSync(join(sessions, file)).size;
 
 const { platform, port } = await startPlatform(bin, ["--sessions", sessions, "--duration", "300", "--no-shadow"], root);
