@@ -9,7 +9,6 @@ pub mod control_loop;
 pub mod diagnose;
 pub mod files;
 pub mod hub;
-pub mod memory;
 pub mod replay;
 pub mod reports;
 pub mod sessions;
@@ -56,8 +55,6 @@ pub struct LinkConfig {
     pub max_concurrent_downloads: usize,
     /// Commands the link keeps for `history` (the session keeps every one).
     pub max_history_entries: usize,
-    /// How often freed heap memory is handed back to the system [s]; 0: never.
-    pub memory_trim_period_s: f64,
 }
 
 impl LinkConfig {
@@ -95,7 +92,6 @@ impl LinkConfig {
         if !(10..=1_000_000).contains(&self.max_history_entries) {
             return Err(invalid!("link.max_history_entries must be 10–1000000, got {}", self.max_history_entries));
         }
-        check::non_negative("link.memory_trim_period_s", self.memory_trim_period_s)?;
         if !(1..=1024).contains(&self.max_concurrent_downloads) {
             return Err(invalid!(
                 "link.max_concurrent_downloads must be 1–1024, got {}",
@@ -285,12 +281,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let web_dir = opts.web_dir.clone();
     let bind = opts.bind;
     let duration = opts.duration_s;
-    let trim_period = (opts.link.memory_trim_period_s > 0.0)
-        .then(|| std::time::Duration::from_secs_f64(opts.link.memory_trim_period_s));
     let served: Result<()> = rt.block_on(async move {
-        if let Some(period) = trim_period {
-            tokio::spawn(memory::trim_every(period));
-        }
         let h = hub.clone();
         let mut tel_rx = tel_tx.subscribe();
         tokio::spawn(async move {
