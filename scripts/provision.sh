@@ -30,6 +30,22 @@ provision_test_packages() {
   command -v chromium >/dev/null 2>&1 || missing+=(chromium)
   command -v npm >/dev/null 2>&1 || missing+=(npm)
   python3 -c "import venv, ensurepip" >/dev/null 2>&1 || missing+=(python3-venv)
+  apt_install_missing "${missing[@]}"
+}
+
+# What building the platform needs beyond Rust: a C compiler and make (zstd, and jemalloc, the
+# platform's allocator, are built from source by their crates' build scripts).
+provision_build_tools() {
+  local missing=()
+  command -v cc >/dev/null 2>&1 || missing+=(gcc)
+  command -v make >/dev/null 2>&1 || missing+=(make)
+  apt_install_missing "${missing[@]}"
+}
+
+# Installs the Debian packages named (none: nothing to do) with apt-get, as root or with
+# passwordless sudo; otherwise stops with the one command to run.
+apt_install_missing() {
+  local missing=("$@")
   [ ${#missing[@]} -eq 0 ] && return 0
   local sudo=""
   if [ "$(id -u)" -ne 0 ]; then

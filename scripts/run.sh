@@ -3,5 +3,7 @@
 # starts the platform serving it: open http://127.0.0.1:8080/ (extra arguments go to `platform serve`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/provision.sh
+provision_build_tools
 ./scripts/build-web.sh
 exec cargo run --release -p platform -- serve --web target/web "$@"

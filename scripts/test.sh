@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's tests: the workspace's unit, integration and end-to-end tests (wgpu on the
 # software Vulkan adapter), then the real-browser test of the web ground station. Installs what
-# they need first (scripts/provision.sh): Debian's mesa-vulkan-drivers, chromium and npm (apt-get,
+# they need first (scripts/provision.sh): a C compiler and make, Debian's mesa-vulkan-drivers, chromium and npm (apt-get,
 # as root or with sudo; otherwise it stops with the command to run), the wasm32 target and
 # wasm-bindgen-cli (into .tools/).
 set -euo pipefail
@@ -10,6 +10,7 @@ cd "$(dirname "$0")/.."
 phase() { echo "== [$(date +%T)] $*"; }
 phase "provisioning (apt packages, wasm tools)"
 . scripts/provision.sh
+provision_build_tools
 provision_test_packages
 provision_wasm_tools
 # The slow tests are `#[ignore = "slow"]` so that a plain `cargo test` stays quick; CI runs them

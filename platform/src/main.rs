@@ -6,6 +6,13 @@ use platform::sim::scenario::{InputTable, Scenario, run_plant};
 use std::io::Write;
 use std::path::PathBuf;
 
+/// jemalloc, not glibc's malloc: with a flat live heap (heaptrack), a served platform's
+/// resident memory crept in glibc's per-thread arena heaps (fragmentation, `/proc/PID/smaps`);
+/// jemalloc's size-class slabs and its purging of unused pages keep it flat (README, Endurance).
+#[cfg(not(target_env = "msvc"))]
+#[global_allocator]
+static GLOBAL: tikv_jemallocator::Jemalloc = tikv_jemallocator::Jemalloc;
+
 #[derive(Parser)]
 #[command(name = "platform", version, about = "IACS air-bearing test-bed: plant model and on-board software")]
 struct Cli {
