@@ -278,5 +278,18 @@ fn replay_reproduces_the_recorded_session_bit_for_bit() {
     );
     assert_eq!(r.ticks, s.ticks);
     assert_eq!((r.output_mismatches, r.telemetry_mismatches), (0, 0));
+    // The derived frames are recorded to 9 digits (recorder.derived_float_digits), every 4th
+    // tick, and each was compared as the recorder writes it.
+    let session = platform::session::Session::open(&path).expect("open");
+    let digits = session.channel("/telemetry").and_then(|c| c.float_digits()).map(|d| d.digits());
+    println!("{} frames compared, /telemetry written to {digits:?} digits", r.telemetry_compared);
+    assert_eq!(digits, Some(9));
+    assert_eq!(r.telemetry_compared, s.ticks.div_ceil(4));
+    // Other gains: the same comparison sees the frames differ.
+    let mut other = flight.clone();
+    other.control.stabilizer.gp[0] *= 1.5;
+    let r = platform::executive::rerun::replay_session(&path, &other).expect("replay");
+    println!("with other gains: {} of {} frames differ", r.telemetry_mismatches, r.telemetry_compared);
+    assert!(r.telemetry_mismatches > r.telemetry_compared / 2);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -14,6 +14,7 @@ use crate::fsw::flight_software::FlightSoftware;
 use crate::hardware::replay::ReplayRig;
 use crate::hardware::{RawInputs, RawOutputs};
 use crate::session::Session;
+use crate::session::digits::{self, SignificantDigits};
 use crate::session::schema::{CommandRecord, topics};
 use anyhow::{Context, Result, anyhow};
 use shared::telemetry::Telemetry;
@@ -37,6 +38,7 @@ pub fn replay_session(path: &Path, flight: &FlightConfig) -> Result<ReplayReport
     let outputs: Vec<RawOutputs> =
         s.messages_as::<RawOutputs>(topics::RAW_OUTPUTS)?.map(|r| r.map(|(_, m)| m)).collect::<Result<_, _>>()?;
     let recorded = recorded_telemetry(&s)?;
+    let mut same = SameFrame::of(&s);
     let mut rep = ReplayReport::default();
     rerun(&s, flight, &recorded, |k, out, tel| {
         let mut differs = false;
@@ -46,8 +48,7 @@ pub fn replay_session(path: &Path, flight: &FlightConfig) -> Result<ReplayReport
         }
         if let Some(t) = recorded.get(&tick_key(tel.t_s)) {
             rep.telemetry_compared += 1;
-            // The recorded frame carries no truth (it has its own channel).
-            if *t != (Telemetry { truth: t.truth, ..*tel }) {
+            if !same.check(t, tel) {
                 rep.telemetry_mismatches += 1;
                 differs = true;
             }
@@ -78,13 +79,14 @@ pub fn for_each_tick(s: &Session, mut f: impl FnMut(&Telemetry)) -> Result<()> {
     }
     let flight = flight_of(s)?;
     let recorded = recorded_telemetry(s)?;
+    let mut same = SameFrame::of(s);
     let mut first_mismatch = None;
     rerun(s, &flight, &recorded, |k, _, tel| {
         if first_mismatch.is_some() {
             return;
         }
         match recorded.get(&tick_key(tel.t_s)) {
-            Some(t) if *t != (Telemetry { truth: t.truth, ..*tel }) => first_mismatch = Some((k, tel.t_s)),
+            Some(t) if !same.check(t, tel) => first_mismatch = Some((k, tel.t_s)),
             _ => f(tel),
         }
     })?;
@@ -104,6 +106,35 @@ pub fn flight_of(s: &Session) -> Result<FlightConfig> {
         None | Some(FLIGHT_DEFAULT) => Ok(FlightConfig::default_flight()),
         Some(p) => FlightConfig::load(Path::new(p))
             .with_context(|| format!("{}: the flight configuration it was flown with", s.path().display())),
+    }
+}
+
+/// Compares a recorded telemetry frame with the re-run's frame of its tick, as the recorder
+/// wrote it: the values themselves where the channel holds them in full, the text where it
+/// holds them to fewer digits (`recorder.derived_float_digits`; rounding a recorded frame again
+/// gives its text back, so equal text is equal frames to those digits).
+struct SameFrame {
+    digits: Option<SignificantDigits>,
+    recorded: Vec<u8>,
+    rerun: Vec<u8>,
+}
+
+impl SameFrame {
+    fn of(s: &Session) -> SameFrame {
+        let digits = s.channel(topics::TELEMETRY).and_then(|c| c.float_digits());
+        SameFrame { digits, recorded: Vec::with_capacity(4096), rerun: Vec::with_capacity(4096) }
+    }
+
+    fn check(&mut self, recorded: &Telemetry, rerun: &Telemetry) -> bool {
+        // The recorded frame carries no truth (it has its own channel).
+        let rerun = Telemetry { truth: recorded.truth, ..*rerun };
+        let Some(d) = self.digits else { return *recorded == rerun };
+        self.recorded.clear();
+        self.rerun.clear();
+        // Serialising a telemetry frame into memory cannot fail (no maps with non-string keys).
+        let written =
+            digits::to_writer(&mut self.recorded, recorded, d).and(digits::to_writer(&mut self.rerun, &rerun, d));
+        written.is_ok() && self.recorded == self.rerun
     }
 }
 

@@ -2,6 +2,12 @@
 //! summary, [`super::reader`], or by the recovery scan, [`super::recovery`]): its channels, where
 //! its chunks are, how complete it is, and the 9-byte prefix every MCAP record starts with.
 
+use super::digits::SignificantDigits;
+use std::collections::BTreeMap;
+
+/// Channel metadata key: the significant digits of the channel's floats.
+pub const FLOAT_DIGITS_KEY: &str = "float_digits";
+
 /// One channel of a session.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelInfo {
@@ -17,6 +23,9 @@ pub struct ChannelInfo {
     pub schema: String,
     /// Messages of this channel in the file (in the recovered part, for a recovered file).
     pub message_count: u64,
+    /// The channel record's metadata (the recorder writes `float_digits` on channels it
+    /// rounds, [`super::digits`]).
+    pub metadata: BTreeMap<String, String>,
 }
 
 impl ChannelInfo {
@@ -29,6 +38,7 @@ impl ChannelInfo {
         message_encoding: &str,
         schema: Option<(&str, &str, &[u8])>,
         message_count: u64,
+        metadata: &BTreeMap<String, String>,
     ) -> ChannelInfo {
         let (schema_name, schema_encoding, schema) = match schema {
             Some((name, encoding, data)) => (name.into(), encoding.into(), String::from_utf8_lossy(data).into_owned()),
@@ -42,7 +52,14 @@ impl ChannelInfo {
             schema_encoding,
             schema,
             message_count,
+            metadata: metadata.clone(),
         }
+    }
+
+    /// The significant digits its floats were written with; `None`: in full (shortest
+    /// round-trip text), as every session before the recorder rounded derived frames.
+    pub fn float_digits(&self) -> Option<SignificantDigits> {
+        self.metadata.get(FLOAT_DIGITS_KEY).and_then(|v| v.parse().ok()).and_then(SignificantDigits::new)
     }
 
     /// The schema parsed as JSON (a JSON Schema for sessions written by the recorder).

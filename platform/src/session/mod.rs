@@ -15,6 +15,7 @@
 //!
 //! The file format and the CSV columns are described in `docs/sessions.md`.
 
+pub mod digits;
 pub mod error;
 pub mod export;
 pub mod index;

@@ -244,7 +244,7 @@ pub(super) fn scan(
         .map(|c| {
             let schema = found.schemas.get(&c.schema_id).map(|s| (s.name.as_str(), s.encoding.as_str(), &*s.data));
             let count = found.counts.get(&c.id).copied().unwrap_or(0);
-            ChannelInfo::new(c.id, &c.topic, &c.message_encoding, schema, count)
+            ChannelInfo::new(c.id, &c.topic, &c.message_encoding, schema, count, &c.metadata)
         })
         .collect();
     let recovery = Recovery {

@@ -78,8 +78,9 @@ impl Channels {
         Ok(Channels {
             raw_inputs: rec.add_channel_for::<RawInputs>(topics::RAW_INPUTS)?,
             raw_outputs: rec.add_channel_for::<RawOutputs>(topics::RAW_OUTPUTS)?,
-            telemetry: rec.add_channel_for::<Telemetry>(topics::TELEMETRY)?,
-            truth: rec.add_channel_for::<TruthFrame>(topics::TRUTH)?,
+            // The derived frames, floats to `recorder.derived_float_digits` digits.
+            telemetry: rec.add_derived_channel_for::<Telemetry>(topics::TELEMETRY)?,
+            truth: rec.add_derived_channel_for::<TruthFrame>(topics::TRUTH)?,
             commands: rec.add_channel_for::<CommandRecord>(topics::COMMANDS)?,
             events: rec.add_channel_for::<Event>(topics::EVENTS)?,
             shadow: rec.add_channel_for::<ShadowFrame>(topics::SHADOW)?,

@@ -345,7 +345,7 @@ fn open_indexed(path: &Path, file: &mut File, file_bytes: u64) -> Result<Session
         .map(|c| {
             let schema = c.schema.as_deref().map(|s| (s.name.as_str(), s.encoding.as_str(), &*s.data));
             let count = stats.channel_message_counts.get(&c.id).copied().unwrap_or(0);
-            ChannelInfo::new(c.id, &c.topic, &c.message_encoding, schema, count)
+            ChannelInfo::new(c.id, &c.topic, &c.message_encoding, schema, count, &c.metadata)
         })
         .collect();
     channels.sort_by_key(|c| c.id);

@@ -20,6 +20,8 @@
 //! Cost: the caller's thread pays JSON serialisation and a copy into the chunk. The recorder is
 //! meant to run on its own thread ([`super::RecorderThread`]), never in the 200 Hz loop.
 
+use super::digits::{self, MAX_DIGITS, MIN_DIGITS, SignificantDigits};
+use super::layout::FLOAT_DIGITS_KEY;
 use super::{SessionError, SessionInfo};
 use mcap::records::MessageHeader;
 use mcap::{WriteOptions, Writer};
@@ -61,6 +63,8 @@ pub struct RecorderConfig {
     /// `/raw/outputs`) and every command every tick, so the derived frames of the other ticks
     /// are recomputed bit for bit by re-running the flight software ([`crate::executive::rerun`]).
     pub derived_every_ticks: u64,
+    /// Significant digits of every float in those derived frames (0: in full), [`super::digits`].
+    pub derived_float_digits: u8,
 }
 
 /// `recorder.compression`: the MCAP chunk compressions the official readers all open.
@@ -142,6 +146,12 @@ impl RecorderConfig {
                 self.derived_every_ticks
             ));
         }
+        if self.derived_float_digits != 0 && SignificantDigits::new(self.derived_float_digits).is_none() {
+            return Err(format!(
+                "recorder.derived_float_digits = {}: must be 0 (in full) or between {MIN_DIGITS} and {MAX_DIGITS}",
+                self.derived_float_digits
+            ));
+        }
         // (Without compression the level is not used.)
         if self.compression != ChunkCompression::None && self.compression_level > self.compression.max_level() {
             return Err(format!(
@@ -198,6 +208,8 @@ struct ChannelSlot {
     mcap_id: u16,
     topic: String,
     sequence: u32,
+    /// Floats rounded to these significant digits; `None`: in full.
+    digits: Option<SignificantDigits>,
 }
 
 /// The chunk being filled.
@@ -227,6 +239,7 @@ pub struct Recorder {
     messages: u64,
     chunks: u64,
     log_range_ns: Option<(u64, u64)>,
+    derived_digits: Option<SignificantDigits>,
 }
 
 impl Recorder {
@@ -269,6 +282,7 @@ impl Recorder {
             messages: 0,
             chunks: 0,
             log_range_ns: None,
+            derived_digits: SignificantDigits::new(config.derived_float_digits),
         })
     }
 
@@ -282,6 +296,16 @@ impl Recorder {
         topic: &str,
         schema_name: &str,
         json_schema: &serde_json::Value,
+    ) -> Result<ChannelId, SessionError> {
+        self.add_channel_with(topic, schema_name, json_schema, None)
+    }
+
+    fn add_channel_with(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        json_schema: &serde_json::Value,
+        digits: Option<SignificantDigits>,
     ) -> Result<ChannelId, SessionError> {
         if self.channels.iter().any(|c| c.topic == topic) {
             return Err(SessionError::DuplicateTopic { path: self.path.clone(), topic: topic.into() });
@@ -302,9 +326,11 @@ impl Recorder {
             source,
         };
         let schema_id = self.writer.add_schema(schema_name, SCHEMA_ENCODING, &schema).map_err(mcap_err)?;
-        let mcap_id =
-            self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(mcap_err)?;
-        self.channels.push(ChannelSlot { mcap_id, topic: topic.into(), sequence: 0 });
+        // A reader learns from the channel how its floats were written (`ChannelInfo::float_digits`).
+        let metadata: BTreeMap<String, String> =
+            digits.map(|d| (FLOAT_DIGITS_KEY.to_string(), d.digits().to_string())).into_iter().collect();
+        let mcap_id = self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata).map_err(mcap_err)?;
+        self.channels.push(ChannelSlot { mcap_id, topic: topic.into(), sequence: 0, digits });
         // The schema and channel records went into the open chunk.
         let bytes = schema.len() as u64 + topic.len() as u64 + schema_name.len() as u64 + 64;
         self.open.get_or_insert_with(|| OpenChunk { first_log_ns: None, opened_at: Instant::now(), bytes: 0 }).bytes +=
@@ -318,6 +344,13 @@ impl Recorder {
         self.add_channel(topic, &T::schema_name(), schema.as_value())
     }
 
+    /// Adds a channel of derived frames: like [`Self::add_channel_for`], its floats written to
+    /// `recorder.derived_float_digits` significant digits (in full where that is 0).
+    pub fn add_derived_channel_for<T: schemars::JsonSchema>(&mut self, topic: &str) -> Result<ChannelId, SessionError> {
+        let schema = schemars::schema_for!(T);
+        self.add_channel_with(topic, &T::schema_name(), schema.as_value(), self.derived_digits)
+    }
+
     /// Serialises `msg` to JSON and writes it. Non-finite floats become JSON `null`.
     pub fn write<T: Serialize + ?Sized>(
         &mut self,
@@ -327,7 +360,11 @@ impl Recorder {
     ) -> Result<(), SessionError> {
         let mut buf = std::mem::take(&mut self.scratch);
         buf.clear();
-        let result = match serde_json::to_writer(&mut buf, msg) {
+        let written = match self.channels.get(ch.index()).and_then(|c| c.digits) {
+            Some(d) => digits::to_writer(&mut buf, msg, d),
+            None => serde_json::to_writer(&mut buf, msg),
+        };
+        let result = match written {
             Ok(()) => self.write_json(ch, log_time_ns, &buf),
             Err(source) => Err(SessionError::Serialize {
                 path: self.path.clone(),

@@ -18,6 +18,7 @@ fn recorder_toml_loads_and_validates() {
         (RecorderConfig { write_buffer_bytes: 0, ..cfg.clone() }, "write_buffer_bytes"),
         (RecorderConfig { queue_capacity_records: 0, ..cfg.clone() }, "queue_capacity_records"),
         (RecorderConfig { compression_level: 20, ..cfg.clone() }, "compression_level"),
+        (RecorderConfig { derived_float_digits: 3, ..cfg.clone() }, "derived_float_digits"),
         (
             RecorderConfig { compression: ChunkCompression::Lz4, compression_level: 13, ..cfg.clone() },
             "compression_level",
@@ -34,6 +35,44 @@ fn recorder_toml_loads_and_validates() {
     let e = RecorderConfig::from_toml("[recorder]\nchunk_log_period = 1.0\n").unwrap_err();
     println!("{e}");
     assert!(e.contains("chunk_log_period"));
+}
+
+/// A derived channel holds its floats to `derived_float_digits` significant digits and says so
+/// in its channel metadata; a plain channel beside it, and every channel with 0, in full.
+#[test]
+fn derived_channels_are_written_to_their_digits() {
+    let dir = TempDir::new("digits");
+    let read = |digits: u8| {
+        let path = dir.path().join(format!("d{digits}.mcap"));
+        let cfg = RecorderConfig { derived_float_digits: digits, ..RecorderConfig::default() };
+        let mut rec = Recorder::create_with(&path, sample_info(), &cfg).unwrap();
+        let derived = rec.add_derived_channel_for::<Attitude>("/derived").unwrap();
+        let plain = rec.add_channel_for::<Attitude>("/plain").unwrap();
+        let msg = Attitude {
+            tick: 7,
+            q: [0.9845811585958585, -0.0010282346361839814, 0.0, 1.0],
+            omega_rad_s: [13734500.667620905, 39.96000000000199, 2e-3],
+        };
+        rec.write(derived, 0, &msg).unwrap();
+        rec.write(plain, 0, &msg).unwrap();
+        rec.finish().unwrap();
+        let s = Session::open(&path).unwrap();
+        let text: Vec<String> =
+            s.all_raw_messages().map(|m| String::from_utf8(m.unwrap().data.to_vec()).unwrap()).collect();
+        let digits_of = |topic: &str| s.channel(topic).and_then(|c| c.float_digits()).map(|d| d.digits());
+        (text, digits_of("/derived"), digits_of("/plain"), msg)
+    };
+    let (text, derived, plain, msg) = read(9);
+    println!("9 digits: {}\n   full: {}", text[0], text[1]);
+    assert_eq!(
+        text[0],
+        r#"{"tick":7,"q":[0.984581159,-0.00102823464,0.0,1.0],"omega_rad_s":[13734500.7,39.96,0.002]}"#
+    );
+    assert_eq!(text[1], serde_json::to_string(&msg).unwrap());
+    assert_eq!((derived, plain), (Some(9), None));
+    let (text, derived, _, msg) = read(0);
+    assert_eq!(text[0], serde_json::to_string(&msg).unwrap());
+    assert_eq!(derived, None);
 }
 
 /// 10 s of log time at 200 Hz, wall-clock rule out of the way: exactly 10 chunks, each
