@@ -72,6 +72,18 @@ impl Realtime {
     }
 }
 
+/// Lets the calling thread's sleeps end at their deadline: Linux wakes an ordinary thread up to
+/// its timer slack (50 µs by default) late so that wake-ups can be merged, and each of those
+/// microseconds is jitter of the tick. A SCHED_FIFO thread has no slack; this gives an ordinary
+/// one the same 1 ns (no privilege needed). Nothing to do elsewhere.
+fn precise_sleep() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: PR_SET_TIMERSLACK takes the slack in ns and changes only the calling thread.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
+}
+
 /// What a tick reports back to the link besides telemetry.
 #[derive(Debug, Clone)]
 pub struct LoopReport {
@@ -84,7 +96,8 @@ pub struct LoopReport {
 const MAX_COMMANDS_PER_TICK: usize = 16;
 
 /// Runs `ex` at its hardware's period until `stop` is set or the driver fails; every frame also
-/// goes to the shadow model's queue, if there is one, without waiting.
+/// goes to the shadow model's queue, if there is one, without waiting. Each tick's start is
+/// waited for by sleeping until `spin` before it and spinning the rest (`link.loop_spin_us`).
 pub fn run<H: Hardware>(
     mut ex: Executive<H>,
     commands: Receiver<Incoming>,
@@ -92,16 +105,23 @@ pub fn run<H: Hardware>(
     reports: tokio::sync::mpsc::UnboundedSender<LoopReport>,
     shadow: Option<SyncSender<Arc<Telemetry>>>,
     stop: Arc<AtomicBool>,
+    spin: Duration,
 ) -> Result<u64, String> {
     let period = Duration::from_secs_f64(ex.hw.period_s());
+    precise_sleep();
     let mut next = Instant::now();
     let mut timing = LoopTiming::default();
     let mut overruns = 0;
     let mut batch: Vec<Incoming> = Vec::with_capacity(MAX_COMMANDS_PER_TICK);
     while !stop.load(Ordering::Relaxed) {
+        // A sleep ends late by the kernel's wake-up latency (~70 µs on this machine, more under
+        // load): sleep to just short of the start, then spin to it.
         let now = Instant::now();
-        if now < next {
-            std::thread::sleep(next - now);
+        if now + spin < next {
+            std::thread::sleep(next - now - spin);
+        }
+        while Instant::now() < next {
+            std::hint::spin_loop();
         }
         let start = Instant::now();
         timing.wall_unix_ns = unix_ns();

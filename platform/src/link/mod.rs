@@ -55,6 +55,8 @@ pub struct LinkConfig {
     pub max_concurrent_downloads: usize,
     /// Commands the link keeps for `history` (the session keeps every one).
     pub max_history_entries: usize,
+    /// The control loop sleeps until this long before each tick's start and spins the rest [µs].
+    pub loop_spin_us: f64,
 }
 
 impl LinkConfig {
@@ -88,6 +90,9 @@ impl LinkConfig {
         ])?;
         if self.max_message_bytes < 1024 || self.client_queue < 8 {
             return Err(invalid!("link.max_message_bytes must be >= 1024 and link.client_queue >= 8"));
+        }
+        if !(self.loop_spin_us.is_finite() && (0.0..=1000.0).contains(&self.loop_spin_us)) {
+            return Err(invalid!("link.loop_spin_us must be 0–1000 µs, got {}", self.loop_spin_us));
         }
         if !(10..=1_000_000).contains(&self.max_history_entries) {
             return Err(invalid!("link.max_history_entries must be 10–1000000, got {}", self.max_history_entries));
@@ -250,6 +255,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let loop_stop = stop.clone();
     let loop_tel = tel_tx.clone();
     let realtime = opts.realtime;
+    let spin = std::time::Duration::from_secs_f64(opts.link.loop_spin_us * 1e-6);
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let control = std::thread::Builder::new()
         .name("control-200hz".into())
@@ -260,7 +266,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             if !ok {
                 return Ok(0);
             }
-            control_loop::run(ex, cmd_rx, loop_tel, rep_tx, shadow_tx, loop_stop)
+            control_loop::run(ex, cmd_rx, loop_tel, rep_tx, shadow_tx, loop_stop, spin)
         })
         .context("cannot start the control loop thread")?;
     match ready_rx.recv() {
@@ -455,4 +461,32 @@ async fn no_web_bundle() -> Response {
          <a href=\"/api/sessions\">/api/sessions</a>.</p>",
     )
         .into_response()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LinkConfig;
+
+    #[test]
+    fn link_toml_loads_and_bad_values_are_named() {
+        let cfg = LinkConfig::parse(LinkConfig::DEFAULT_TOML).expect("assets/link.toml");
+        println!("loop_spin_us = {}", cfg.loop_spin_us);
+        assert_eq!(cfg.loop_spin_us, 150.0);
+        for (from, to, key) in [
+            ("loop_spin_us = 150.0", "loop_spin_us = -1.0", "loop_spin_us"),
+            ("loop_spin_us = 150.0", "loop_spin_us = 5000.0", "loop_spin_us"),
+            ("max_history_entries = 1000", "max_history_entries = 1", "max_history_entries"),
+            ("max_concurrent_downloads = 8", "max_concurrent_downloads = 0", "max_concurrent_downloads"),
+        ] {
+            let text = LinkConfig::DEFAULT_TOML.replace(from, to);
+            assert_ne!(text, LinkConfig::DEFAULT_TOML, "{from}");
+            let e = LinkConfig::parse(&text).expect_err(to).to_string();
+            println!("{to}: {e}");
+            assert!(e.contains(key), "{e}");
+        }
+        // Without the key the file is refused, naming it.
+        let e = LinkConfig::parse(&LinkConfig::DEFAULT_TOML.replace("loop_spin_us = 150.0", "")).expect_err("missing");
+        println!("missing: {e}");
+        assert!(e.to_string().contains("loop_spin_us"), "{e}");
+    }
 }
