@@ -128,20 +128,6 @@ pub fn to_writer<W: io::Write, T: Serialize + ?Sized>(
     value.serialize(&mut serde_json::Serializer::with_formatter(buf, digits))
 }
 
-/// `value` rounded as [`SignificantDigits`] writes it, read back.
-pub fn round(value: f64, digits: SignificantDigits) -> f64 {
-    if !value.is_finite() {
-        return value;
-    }
-    let mut text = Vec::with_capacity(32);
-    let mut f = digits;
-    // Writing into a Vec cannot fail; the text is a JSON number, which parses.
-    match f.write_f64(&mut text, value) {
-        Ok(()) => std::str::from_utf8(&text).ok().and_then(|s| s.parse().ok()).unwrap_or(value),
-        Err(_) => value,
-    }
-}
-
 /// Rounds the JSON number `text` (`-?int(.frac)?(e[+-]?exp)?`, as serde_json writes floats) to
 /// `digits` significant digits into `out`; returns the length written. Text with no more digits
 /// than that is copied as it is.
@@ -294,35 +280,30 @@ impl Writer<'_> {
         }
     }
     fn int(&mut self, v: i32) {
-        if v < 0 {
-            self.push(b'-');
-        }
-        let mut buf = itoa_buf(v.unsigned_abs());
-        for c in buf.iter_mut().skip_while(|c| **c == 0) {
-            self.push(*c);
+        for &c in itoa::Buffer::new().format(v).as_bytes() {
+            self.push(c);
         }
     }
-}
-
-/// The decimal digits of `v` (at most 10), right-aligned, zeros before them as 0 bytes.
-fn itoa_buf(mut v: u32) -> [u8; 10] {
-    let mut buf = [0u8; 10];
-    let mut i = buf.len();
-    loop {
-        i -= 1;
-        buf[i] = b'0' + (v % 10) as u8;
-        v /= 10;
-        if v == 0 {
-            break;
-        }
-    }
-    buf
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// `value` rounded as [`SignificantDigits`] writes it, read back.
+    fn round(value: f64, digits: SignificantDigits) -> f64 {
+        if !value.is_finite() {
+            return value;
+        }
+        let mut text = Vec::with_capacity(32);
+        let mut f = digits;
+        // Writing into a Vec cannot fail; the text is a JSON number, which parses.
+        match f.write_f64(&mut text, value) {
+            Ok(()) => std::str::from_utf8(&text).ok().and_then(|s| s.parse().ok()).unwrap_or(value),
+            Err(_) => value,
+        }
+    }
 
     fn write(v: f64, digits: u8) -> String {
         let mut buf = Vec::new();
