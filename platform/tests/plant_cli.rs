@@ -108,7 +108,8 @@ fn bad_files_get_one_line_errors_naming_file_line_and_problem() {
 }
 
 /// `platform bench --closed-loop` (the 5000× benchmark) runs every mode and splits the tick by
-/// stage; the stages add up to the tick they split. Speeds are printed, not asserted.
+/// stage; the stages add up to the tick they split, and the closing line sets the slowest
+/// flight-software stage against a 5000× tick's 1 µs. Speeds are printed, not asserted.
 #[test]
 fn the_closed_loop_benchmark_reports_every_mode_and_its_stages() {
     let out = bin()
@@ -119,6 +120,7 @@ fn the_closed_loop_benchmark_reports_every_mode_and_its_stages() {
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     println!("{text}{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success());
+    let mut worst_fsw = 0.0f64;
     for mode in ["rw", "cmg", "moi_id"] {
         let speed = text.lines().find(|l| l.trim_start().starts_with(mode) && l.contains("real time"));
         assert!(speed.is_some(), "no speed line for {mode}");
@@ -129,7 +131,20 @@ fn the_closed_loop_benchmark_reports_every_mode_and_its_stages() {
         let sum = nums[0] + nums[2] + nums[4] + nums[6];
         println!("{mode}: stages sum to {sum:.2} us, total {:.2} us", nums[8]);
         assert!(nums[8] > 0.0 && (sum - nums[8]).abs() <= 0.02 + 0.01 * nums[8]);
+        worst_fsw = worst_fsw.max(nums[4]);
     }
+    // The budget line: 5 ms / 5000 = 1.00 µs a tick, against the slowest flight-software stage.
+    let budget = text.lines().find(|l| l.starts_with("a tick at 5000x")).expect("the budget line");
+    // `a tick at 5000x has B us; the flight software alone takes up to F us (Rx the budget)`
+    let nums: Vec<f64> = budget
+        .split_whitespace()
+        .filter_map(|w| w.trim_start_matches('(').trim_end_matches('x').parse().ok())
+        .collect();
+    println!("budget line {budget:?}: {nums:?}, slowest flight software in the table {worst_fsw:.2} us");
+    assert_eq!(nums.len(), 4, "budget line {budget:?}");
+    assert!((nums[1] - 1.0).abs() < 1e-9, "a 5000x tick of the 5 ms period has 1.00 us");
+    assert!((nums[2] - worst_fsw).abs() <= 0.005, "the line names the table's slowest flight software");
+    assert!((nums[3] - nums[2] / nums[1]).abs() <= 0.05 + 0.01 * nums[3]);
     let usage = bin().args(["bench", "--closed-loop", "--seconds", "0"]).output().expect("runs");
     let err = String::from_utf8_lossy(&usage.stderr);
     println!("--seconds 0: {err}");

@@ -87,6 +87,7 @@ fn stages(cfg: &RigConfig, seconds: f64) -> Result<()> {
     let clock_us = t0.elapsed().as_secs_f64() * 1e6 / n as f64;
     println!("where a tick goes (the same loop, each stage timed; the clock costs {:.3} us a reading):", clock_us);
     println!("  {:7} {:>9} {:>9} {:>9} {:>9} {:>9}", "mode", "sensors", "truth", "fsw", "plant", "total");
+    let mut worst_fsw = 0.0f64;
     for (name, init, steps) in cases() {
         let exp = experiment(cfg, seconds, init, &steps)?;
         let mut rig = SimulatedRig::new(&exp.rig, &exp.initial, exp.seed).map_err(|e| anyhow!("rig: {e}"))?;
@@ -134,7 +135,14 @@ fn stages(cfg: &RigConfig, seconds: f64) -> Result<()> {
             pct(us[3]),
             total
         );
+        worst_fsw = worst_fsw.max(us[2]);
     }
+    // The budget argument in one line: a tick at the target has `period / target` of wall time.
+    let budget_us = flight.executive.period_s / TARGET_X * 1e6;
+    println!(
+        "a tick at {TARGET_X:.0}x has {budget_us:.2} us; the flight software alone takes up to {worst_fsw:.2} us ({:.1}x the budget)",
+        worst_fsw / budget_us
+    );
     Ok(())
 }
 

@@ -19,6 +19,9 @@ const TOUR: &str = include_str!("../../../assets/experiments/all_modes.toml");
 /// Issue 13's target for a minute of rig time [MB].
 const TARGET_MB_PER_MIN: f64 = 5.0;
 
+/// Issue 13's target for batch recording [multiples of real time].
+const TARGET_RECORDING_X: f64 = 2000.0;
+
 /// One recording's figures.
 pub struct SessionSize {
     pub compression: ChunkCompression,
@@ -78,6 +81,13 @@ fn table(dir: &Path) -> Result<()> {
         .into_iter()
         .map(|c| measure(dir, c))
         .collect::<Result<_>>()?;
+    // The same tour unrecorded: recording adds work to the loop, so this is its ceiling.
+    let exp = Experiment::parse(TOUR, Path::new("assets/experiments"))?;
+    let bare = crate::executive::batch::run(
+        &exp,
+        &FlightConfig::default_flight(),
+        BatchOptions { out_dir: None, progress: false, observer: None },
+    )?;
     let none = &sizes[0];
     println!("session size and batch recording speed, the all-modes tour ({:.0} s of rig time):", none.rig_s);
     println!("  {:<6} {:>10} {:>10} {:>10} {:>14}", "chunks", "MB", "MB/min", "vs none", "recording");
@@ -92,6 +102,11 @@ fn table(dir: &Path) -> Result<()> {
             if s.mb_per_min() <= TARGET_MB_PER_MIN { "" } else { "  (over the 5 MB/min target)" }
         );
     }
+    println!(
+        "  the tour unrecorded (the ceiling of any recording): {:.0}x real time; the target {TARGET_RECORDING_X:.0}x is {:.2}x of it",
+        bare.realtime_factor(),
+        TARGET_RECORDING_X / bare.realtime_factor()
+    );
     let total: u64 = none.topic_bytes.values().sum();
     println!("  uncompressed message bytes by topic:");
     for (topic, b) in &none.topic_bytes {
