@@ -3,8 +3,15 @@
 import { chromium } from "playwright-core";
 import { spawn, spawnSync } from "node:child_process";
 import { readFileSync, readdirSync, writeFileSync } from "node:fs";
-import { join } from "node:path";
+import { join, resolve } from "node:path";
 import { PNG } from "pngjs";
+
+// The platform binary: PLATFORM_BIN, resolved against the folder the command was typed in (the
+// scripts start the platform in the repository root, so a relative path would otherwise miss),
+// or the debug build.
+export function platformBin(root) {
+  return process.env.PLATFORM_BIN ? resolve(process.env.PLATFORM_BIN) : join(root, "target/debug/platform");
+}
 
 // Starts `bin serve` with `args` (in `cwd`); resolves with the process and the port it printed.
 export async function startPlatform(bin, args, cwd) {

@@ -16,7 +16,7 @@
 // during the replay; back to live. Screenshots go to target/browser-e2e/.
 //
 // Usage: node e2e.mjs  (after scripts/build-web.sh and a build of the platform binary)
-import { launchChromium, pageDriver, recordSession, reporter, startPlatform } from "./common.mjs";
+import { launchChromium, pageDriver, platformBin, recordSession, reporter, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -29,7 +29,7 @@ mkdirSync(out, { recursive: true });
 for (const f of readdirSync(out)) if (f.endsWith(".png") || f === "figures.txt") rmSync(join(out, f));
 const work = mkdtempSync(join(tmpdir(), "iacs-browser-"));
 const sessions = join(work, "sessions");
-const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
+const bin = platformBin(root);
 const token = "browser-e2e-operator-token-0123456789";
 writeFileSync(join(work, "token"), token + "\n");
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));

@@ -16,10 +16,10 @@ import { loadDecompressHandlers } from "@mcap/support";
 import { mkdirSync, mkdtempSync, statSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
-import { recordSession, reporter, startPlatform } from "./common.mjs";
+import { platformBin, recordSession, reporter, startPlatform } from "./common.mjs";
 
 const root = resolve(import.meta.dirname, "../..");
-const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
+const bin = platformBin(root);
 const work = mkdtempSync(join(tmpdir(), "iacs-foxglove-"));
 const sessions = join(work, "sessions");
 mkdirSync(sessions, { recursive: true });

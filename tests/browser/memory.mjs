@@ -9,7 +9,7 @@
 // and plays it at 1x through the app's own controls. Prints a table and a last
 // `BROWSER_MEMORY key=value` line; fails if the app stops showing telemetry.
 import { spawnSync } from "node:child_process";
-import { launchChromium, startPlatform } from "./common.mjs";
+import { launchChromium, platformBin, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readFileSync, readdirSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -22,7 +22,7 @@ const root = resolve(import.meta.dirname, "../..");
 const work = mkdtempSync(join(tmpdir(), "iacs-memory-"));
 const sessions = join(work, "sessions");
 mkdirSync(sessions, { recursive: true });
-const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
+const bin = platformBin(root);
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 let recorded = null;

@@ -6,7 +6,7 @@
 // model to the shadow and sees the live residual shrink. Screenshots go to target/browser-model/.
 //
 // Usage: node model.mjs  (after scripts/build-web.sh and a build of the platform binary)
-import { launchChromium, pageDriver, reporter, startPlatform } from "./common.mjs";
+import { launchChromium, pageDriver, platformBin, reporter, startPlatform } from "./common.mjs";
 import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
@@ -16,7 +16,7 @@ const out = join(root, "target/browser-model");
 mkdirSync(out, { recursive: true });
 for (const f of readdirSync(out)) if (f.endsWith(".png") || f === "figures.txt") rmSync(join(out, f));
 const work = mkdtempSync(join(tmpdir(), "iacs-browser-model-"));
-const bin = process.env.PLATFORM_BIN ?? join(root, "target/debug/platform");
+const bin = platformBin(root);
 const token = "browser-model-operator-token-0123456789";
 writeFileSync(join(work, "token"), token + "\n");
 const nominal = readFileSync(join(root, "assets/iacs.toml"), "utf8");
