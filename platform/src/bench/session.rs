@@ -5,7 +5,7 @@
 //! `platform serve` records them. Printed, not asserted (timing); each file is re-opened and
 //! must hold every message the run wrote.
 
-use crate::executive::batch::{BatchOptions, run_recording_with};
+use crate::executive::batch::{self, BatchOptions, run_recording_with};
 use crate::executive::experiment::Experiment;
 use crate::fsw::config::FlightConfig;
 use crate::session::{ChunkCompression, RecorderConfig, Session};
@@ -39,9 +39,14 @@ impl SessionSize {
     }
 }
 
+/// The tour, parsed.
+fn tour() -> Result<Experiment> {
+    Ok(Experiment::parse(TOUR, Path::new("assets/experiments"))?)
+}
+
 /// Records the tour with `compression` into `dir` and measures the file.
 pub fn measure(dir: &Path, compression: ChunkCompression) -> Result<SessionSize> {
-    let exp = Experiment::parse(TOUR, Path::new("assets/experiments"))?;
+    let exp = tour()?;
     let flight = FlightConfig::default_flight();
     let rc = RecorderConfig { compression, ..RecorderConfig::default() };
     let opts = BatchOptions { out_dir: Some(dir), progress: false, observer: None };
@@ -82,9 +87,8 @@ fn table(dir: &Path) -> Result<()> {
         .map(|c| measure(dir, c))
         .collect::<Result<_>>()?;
     // The same tour unrecorded: recording adds work to the loop, so this is its ceiling.
-    let exp = Experiment::parse(TOUR, Path::new("assets/experiments"))?;
-    let bare = crate::executive::batch::run(
-        &exp,
+    let bare = batch::run(
+        &tour()?,
         &FlightConfig::default_flight(),
         BatchOptions { out_dir: None, progress: false, observer: None },
     )?;
