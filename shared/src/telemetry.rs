@@ -61,6 +61,12 @@ pub struct Health {
     pub sun_present: bool,
     /// DMU frames that failed their checks since start.
     pub dmu_bad_frames: u64,
+    /// Ticks whose DMU packet was the previous one again (its timer word unchanged).
+    #[serde(default)]
+    pub dmu_stale_frames: u64,
+    /// DMU packets its timer word says were sent and never arrived.
+    #[serde(default)]
+    pub dmu_lost_frames: u64,
     /// CMG singularity measure m = sqrt(det(B Bᵀ)) (CMG/VSCMG modes).
     pub singularity_measure: f64,
 }
@@ -146,6 +152,37 @@ pub struct MomentumStatus {
     pub auto_dump: bool,
 }
 
+/// Whether the rig answers the platform.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RigState {
+    /// Samples arrive; the sensor values in this frame are the rig's of this tick.
+    #[default]
+    Connected,
+    /// The rig is lost (its process ended, the connection was cut, its samples stopped): the
+    /// outputs are safe, the mode is Safe, and the sensor values in this frame are not live.
+    Lost,
+}
+
+/// The rig behind the platform's hardware boundary, as the driver sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RigHealth {
+    pub state: RigState,
+    /// Times the rig was lost since start.
+    pub times_lost: u64,
+    /// Ticks whose sample came after the tick's deadline (a rig in real time).
+    pub late_samples: u64,
+    /// Ticks that repeated the previous sample because none came in time.
+    pub repeated_samples: u64,
+    /// Serial DMU: times the driver lost and found the packet boundary again.
+    pub dmu_resyncs: u64,
+    /// Serial DMU: packet headers whose checksum failed.
+    pub dmu_bad_checksums: u64,
+    /// Serial DMU: times the port was reopened after it went away.
+    pub dmu_reopens: u64,
+}
+
 /// One telemetry frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -182,4 +219,7 @@ pub struct Telemetry {
     /// True when `gains` are the fixed `[thruster_gains]` (set_gains does not change them).
     #[serde(default)]
     pub gains_fixed: bool,
+    /// The rig behind the hardware boundary (absent in sessions recorded before it existed).
+    #[serde(default)]
+    pub rig: RigHealth,
 }

@@ -84,6 +84,8 @@ pub(crate) fn synthetic_telemetry(tick: u64) -> Telemetry {
             overridden: [false, tick.is_multiple_of(2), false, false],
             sun_present: (0.01 * t).sin() > 0.0,
             dmu_bad_frames: tick / 10_000,
+            dmu_stale_frames: tick / 20_000,
+            dmu_lost_frames: tick / 30_000,
             singularity_measure: 0.5 + 0.4 * n(160),
         },
         timing: LoopTiming {

@@ -106,8 +106,7 @@ impl Log {
         log.source = path.display().to_string();
         if session.channel(topics::RAW_INPUTS).is_some() {
             let flight = FlightConfig::default_flight();
-            let rig = crate::sim::config::RigConfig::default_rig();
-            let mut cal = Calibration::new(&flight.calibration, &rig.sensors.dmu, rig.platform.gravity_m_s2);
+            let mut cal = Calibration::new(&flight.calibration, &flight.nominal_rig.dmu, flight.executive.period_s);
             let by_t: HashMap<u64, usize> =
                 log.t_s.iter().enumerate().map(|(i, t)| ((t * 1e6).round() as u64, i)).collect();
             let mut mag = vec![[f64::NAN; 3]; log.len()];

@@ -6,7 +6,7 @@
 use super::measurements::Measurements;
 use crate::config::{ConfigError, invalid};
 use crate::hardware::{RawInputs, RawOutputs};
-use crate::sim::sensors::dmu::{DmuCodec, DmuConfig};
+use crate::hardware::dmu::{DmuCodec, DmuWire, FrameGap, frame_gap};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use shared::rig::N_UNITS;
@@ -90,22 +90,45 @@ impl CalibrationConfig {
     }
 }
 
-/// Calibration plus the DMU frame decoder (the DMU's data-sheet format).
+/// Calibration plus the DMU packet decoder (the driver side's wire format), which also tells
+/// a new packet from a repeated one and counts the packets that never came, by the packet's
+/// timer word.
 #[derive(Debug, Clone)]
 pub struct Calibration {
     cfg: CalibrationConfig,
     dmu: DmuCodec,
-    bad_dmu_frames: u64,
+    /// The control period in the DMU timer's ticks (a packet a tick).
+    period_ticks: f64,
+    last_timer: Option<u16>,
+    pub dmu_counts: DmuCounts,
+}
+
+/// What the calibration counted of the DMU's packets since start.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DmuCounts {
+    /// Packets that failed their header or checksum.
+    pub bad: u64,
+    /// Ticks whose packet was the last one again (nothing new from the unit).
+    pub stale: u64,
+    /// Packets the timer says were sent and never arrived.
+    pub lost: u64,
 }
 
 impl Calibration {
-    pub fn new(cfg: &CalibrationConfig, dmu: &DmuConfig, gravity_m_s2: f64) -> Calibration {
-        Calibration { cfg: cfg.clone(), dmu: DmuCodec::new(dmu, gravity_m_s2), bad_dmu_frames: 0 }
+    pub fn new(cfg: &CalibrationConfig, dmu: &DmuWire, period_s: f64) -> Calibration {
+        let codec = DmuCodec::new(dmu);
+        Calibration {
+            cfg: cfg.clone(),
+            period_ticks: period_s / codec.timer_tick_s(),
+            dmu: codec,
+            last_timer: None,
+            dmu_counts: DmuCounts::default(),
+        }
     }
 
     /// DMU frames that failed their header or checksum since start.
     pub fn bad_dmu_frames(&self) -> u64 {
-        self.bad_dmu_frames
+        self.dmu_counts.bad
     }
 
     /// Volts to SI. A channel whose voltage is not finite gives a non-finite value, which the
@@ -113,9 +136,24 @@ impl Calibration {
     pub fn measurements(&mut self, raw: &RawInputs) -> Measurements {
         let c = &self.cfg;
         let dmu = match self.dmu.decode(&raw.dmu_frame) {
-            Ok(f) => Some(f),
+            Ok(f) => {
+                let gap = self.last_timer.map(|prev| frame_gap(prev, f.timer, self.period_ticks));
+                self.last_timer = Some(f.timer);
+                match gap {
+                    // A repeated packet is no new measurement: the estimators coast.
+                    Some(FrameGap::Stale) => {
+                        self.dmu_counts.stale += 1;
+                        None
+                    }
+                    Some(FrameGap::Next { lost }) => {
+                        self.dmu_counts.lost += u64::from(lost);
+                        Some(f)
+                    }
+                    None => Some(f),
+                }
+            }
             Err(_) => {
-                self.bad_dmu_frames += 1;
+                self.dmu_counts.bad += 1;
                 None
             }
         };

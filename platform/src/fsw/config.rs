@@ -12,7 +12,7 @@ use super::momentum::MomentumConfig;
 use super::sequencer::SequencerConfig;
 use crate::config::check::positive;
 use crate::config::{self, ConfigError, invalid};
-use crate::sim::config::RigConfig;
+use super::nominal::NominalRig;
 use serde::Deserialize;
 use shared::rig::GainSet;
 use std::path::{Path, PathBuf};
@@ -62,7 +62,7 @@ struct FlightFile {
 
 impl FlightFile {
     /// The configuration, with the files `nominal_rig`, `control` and `estimation` name, loaded.
-    fn with(self, nominal_rig: RigConfig, control: ControlConfig, estimation: EstimationConfig) -> FlightConfig {
+    fn with(self, nominal_rig: NominalRig, control: ControlConfig, estimation: EstimationConfig) -> FlightConfig {
         FlightConfig {
             nominal_rig,
             control,
@@ -84,7 +84,8 @@ impl FlightFile {
 /// The loaded flight configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightConfig {
-    pub nominal_rig: RigConfig,
+    /// What the flight software knows of the rig (`nominal_rig`, the rig-file format).
+    pub nominal_rig: NominalRig,
     pub control: ControlConfig,
     pub estimation: EstimationConfig,
     pub executive: ExecutiveConfig,
@@ -110,7 +111,7 @@ impl FlightConfig {
             config::parse_toml(Self::DEFAULT_TOML).unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
         let estimation = EstimationConfig::parse(EstimationConfig::DEFAULT_TOML)
             .unwrap_or_else(|e| panic!("assets/fsw_estimation.toml: {e}"));
-        let cfg = f.with(RigConfig::default_rig(), ControlConfig::default_control(), estimation);
+        let cfg = f.with(NominalRig::default_nominal(), ControlConfig::default_control(), estimation);
         cfg.validate().unwrap_or_else(|e| panic!("assets/flight.toml: {e}"));
         cfg
     }
@@ -119,7 +120,7 @@ impl FlightConfig {
     pub fn load(path: &Path) -> Result<FlightConfig, ConfigError> {
         let f: FlightFile = config::load_toml(path, config::parse_toml)?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let nominal_rig = RigConfig::load(&base.join(&f.nominal_rig))?;
+        let nominal_rig = NominalRig::load(&base.join(&f.nominal_rig))?;
         let control = config::load_toml(&base.join(&f.control), ControlConfig::parse)?;
         let estimation = config::load_toml(&base.join(&f.estimation), EstimationConfig::parse)?;
         let cfg = f.with(nominal_rig, control, estimation);

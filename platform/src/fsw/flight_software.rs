@@ -24,13 +24,11 @@ use super::momentum::{DumpEnd, MomentumManager};
 use super::sequencer::Sequencer;
 use crate::config::ConfigError;
 use crate::hardware::{RawInputs, RawOutputs};
-use crate::sim::model::cluster::Unit;
-use crate::sim::model::effects::Effects;
-use crate::sim::model::thrusters::Trcs;
+use crate::fsw::nominal::UnitGeometry;
 use nalgebra::{Matrix3x4, Quaternion, Vector4};
 use shared::attitude::tilt;
 use shared::mode::{Event, EventKind, Mode};
-use shared::rig::{AttitudeSource, GainSet, N_THRUSTERS, N_UNITS};
+use shared::rig::{AttitudeSource, GainSet, N_UNITS};
 use shared::telemetry::{LoopTiming, MomentumStatus, Telemetry};
 use shared::units::DEG_TO_RAD;
 
@@ -53,7 +51,7 @@ pub struct TickReport {
 /// The flight software's state between ticks.
 pub struct FlightSoftware {
     cfg: FlightConfig,
-    units: [Unit; N_UNITS],
+    units: [UnitGeometry; N_UNITS],
     i_ws: [f64; N_UNITS],
     calibration: Calibration,
     attitude: AttitudeEstimator,
@@ -88,14 +86,10 @@ impl FlightSoftware {
     pub fn new(cfg: &FlightConfig) -> Result<FlightSoftware, ConfigError> {
         cfg.validate()?;
         let rig = &cfg.nominal_rig;
-        let cluster = rig.cluster();
-        let units = *cluster.units();
-        let i_ws = units.map(|u| u.wheel_spin);
+        let units = rig.units;
+        let i_ws = rig.i_ws();
         let dt = cfg.executive.period_s;
-        let trcs = Trcs::new(&rig.thrusters, &Effects::NONE)?;
-        let valve_torque: [[f64; 3]; N_THRUSTERS] = std::array::from_fn(|i| {
-            (trcs.thrusters()[i].torque_arm_m * rig.thrusters.thrust_ref_n * rig.thrusters.set_level[i]).into()
-        });
+        let valve_torque = rig.valve_torque_n_m;
         let lock = cfg.modes.rw_lock_angle_deg * DEG_TO_RAD;
         let null_lock = null_vector(&spin_momentum_matrix(&units, &i_ws, &[lock; N_UNITS]));
         let (lock_axes, _) = actuator_axes(&units, &[lock; N_UNITS]);
@@ -113,7 +107,7 @@ impl FlightSoftware {
             dump_ended: None,
             units,
             i_ws,
-            calibration: Calibration::new(&cfg.calibration, &rig.sensors.dmu, rig.platform.gravity_m_s2),
+            calibration: Calibration::new(&cfg.calibration, &rig.dmu, cfg.executive.period_s),
             attitude: AttitudeEstimator::new(&cfg.estimation, AttitudeSource::Mekf),
             moi: MoiEstimator::new(&cfg.estimation.moi),
             modes: ModeManager::new(&cfg.modes, &cfg.interlocks),

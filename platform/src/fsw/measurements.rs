@@ -2,7 +2,7 @@
 //! body axes. Produced by the calibration from raw driver inputs with the flight software's own
 //! (possibly wrong) coefficients.
 
-use crate::sim::sensors::dmu::DmuFrame;
+use crate::hardware::dmu::DmuFrame;
 use nalgebra::Vector3;
 use shared::rig::N_UNITS;
 

@@ -24,4 +24,5 @@ pub mod flight_software;
 pub mod measurements;
 pub mod modes;
 pub mod momentum;
+pub mod nominal;
 pub mod sequencer;

@@ -2,7 +2,7 @@
 //! software can be re-run on old data. The outputs it writes are kept for comparison with the
 //! recorded ones; they move nothing.
 
-use super::{Hardware, HardwareError, RawInputs, RawOutputs};
+use super::{Hardware, HardwareError, RawInputs, RawOutputs, RigDescription, RigKind};
 
 pub struct ReplayRig {
     inputs: Vec<RawInputs>,
@@ -36,7 +36,16 @@ impl Hardware for ReplayRig {
         Ok(())
     }
 
+    /// Nothing moves on replay: safe outputs need no action.
+    fn safe(&mut self) -> Result<(), HardwareError> {
+        Ok(())
+    }
+
     fn period_s(&self) -> f64 {
         self.period_s
+    }
+
+    fn describe(&self) -> RigDescription {
+        RigDescription { kind: RigKind::Replay, name: "recorded inputs".into() }
     }
 }

@@ -1,7 +1,7 @@
 //! The simulated rig: the plant (`model`) and the sensors (`sensors`) behind the [`Hardware`]
 //! interface, at the rig's "true" parameters, which the flight software never reads.
 
-use super::{Hardware, HardwareError, RawInputs, RawOutputs};
+use super::{Hardware, HardwareError, RawInputs, RawOutputs, RigDescription, RigKind};
 use crate::config::{ConfigError, invalid};
 use crate::sim::config::{DriveInterfaceConfig, RigConfig};
 use crate::sim::model::commands::Commands;
@@ -43,6 +43,8 @@ impl InitialState {
 }
 
 pub struct SimulatedRig {
+    /// The rig file it was built from, for its description.
+    pub name: String,
     plant: Plant,
     state: PlantState,
     sensors: Sensors,
@@ -65,6 +67,7 @@ impl SimulatedRig {
         state.body.q = quat_from_euler(&Euler321 { phi: e[0], theta: e[1], psi: e[2] });
         state.body.omega = nalgebra::Vector3::from(init.omega_deg_s.map(|w| w * DEG_TO_RAD));
         Ok(SimulatedRig {
+            name: "assets/iacs.toml".into(),
             plant,
             state,
             sensors,
@@ -72,6 +75,12 @@ impl SimulatedRig {
             quantise: cfg.effects.quantisation,
             interface: cfg.drive_interface.clone(),
         })
+    }
+
+    /// Names the rig (the file its configuration came from).
+    pub fn named(mut self, name: impl Into<String>) -> SimulatedRig {
+        self.name = name.into();
+        self
     }
 
     pub fn state(&self) -> &PlantState {
@@ -136,7 +145,17 @@ impl Hardware for SimulatedRig {
         })
     }
 
+    /// The plant holds no outputs between writes (each write is one step with its outputs), so
+    /// there is nothing to switch off; the next write is the next step's.
+    fn safe(&mut self) -> Result<(), HardwareError> {
+        Ok(())
+    }
+
     fn period_s(&self) -> f64 {
         self.plant.control_period_s()
+    }
+
+    fn describe(&self) -> RigDescription {
+        RigDescription { kind: RigKind::Sim, name: self.name.clone() }
     }
 }

@@ -35,7 +35,7 @@
 
 use super::right_inverse::{gram, min_norm_solve_rank_safe, weighted_damped_solve, weighted_solve_rank_safe};
 use crate::config::{ConfigError, invalid};
-use crate::sim::model::cluster::Unit;
+use crate::fsw::nominal::UnitGeometry;
 use nalgebra::{Matrix3x4, SMatrix, SVector, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 use shared::rig::N_UNITS;
@@ -94,8 +94,8 @@ impl SteeringConfig {
 }
 
 /// The spin and transverse axis matrices `A_s(γ)`, `A_t(γ)` (columns, body frame) of Eq. 1 at
-/// the gimbal angles `gamma` [rad] (`model::cluster::Unit::axes`).
-pub fn actuator_axes(units: &[Unit; N_UNITS], gamma: &[f64; N_UNITS]) -> (Matrix3x4<f64>, Matrix3x4<f64>) {
+/// the gimbal angles `gamma` [rad] ([`UnitGeometry::axes`]).
+pub fn actuator_axes(units: &[UnitGeometry; N_UNITS], gamma: &[f64; N_UNITS]) -> (Matrix3x4<f64>, Matrix3x4<f64>) {
     let mut a_s = Matrix3x4::zeros();
     let mut a_t = Matrix3x4::zeros();
     for k in 0..N_UNITS {

@@ -8,7 +8,7 @@
 
 use crate::config::{ConfigError, invalid};
 use crate::fsw::measurements::Measurements;
-use crate::sim::sensors::dmu::DmuFrame;
+use crate::hardware::dmu::DmuFrame;
 use nalgebra::{Quaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use shared::attitude::{Euler321, quat_from_euler};

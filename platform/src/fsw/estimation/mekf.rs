@@ -27,7 +27,7 @@ use super::all_finite;
 use super::triad::{SunHead, triad};
 use crate::config::{ConfigError, check, invalid};
 use crate::fsw::measurements::Measurements;
-use crate::sim::sensors::dmu::DmuFrame;
+use crate::hardware::dmu::DmuFrame;
 use nalgebra::{Matrix3, Matrix6, Quaternion, SMatrix, SVector, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 use shared::attitude::{Euler321, dcm_bi, quat_from_euler, skew};

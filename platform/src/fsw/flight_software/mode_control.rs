@@ -126,7 +126,7 @@ impl FlightSoftware {
                 None => (seq.null_motion_gain_per_s, seq.null_motion_max_deg_s * DEG_TO_RAD),
             };
             // (towards where the gimbals will be after the servo lag, as in `rw_gimbals`)
-            let lead = self.cfg.nominal_rig.gimbal_servo.time_constant_s;
+            let lead = self.cfg.nominal_rig.gimbal_servo_time_constant_s;
             let target = guidance.gimbal_target_rad.unwrap_or(home);
             let pref: [f64; N_UNITS] =
                 std::array::from_fn(|k| gain * (target - m.gimbal_angle_rad[k] - lead[k] * m.gimbal_rate_rad_s[k]));
@@ -150,7 +150,7 @@ impl FlightSoftware {
             &c.gimbal_rate_rad_s,
             &m.gimbal_angle_rad,
             &m.gimbal_rate_rad_s,
-            &self.cfg.nominal_rig.gimbal_servo.time_constant_s,
+            &self.cfg.nominal_rig.gimbal_servo_time_constant_s,
             sc.soft_travel_limit_deg * DEG_TO_RAD,
             self.cfg.modes.slew_gain_per_s,
         );
@@ -166,7 +166,7 @@ impl FlightSoftware {
         }
         let (target, max) = (mc.rw_lock_angle_deg * DEG_TO_RAD, mc.slew_max_rate_deg_s * DEG_TO_RAD);
         let mut done = true;
-        let lead = self.cfg.nominal_rig.gimbal_servo.time_constant_s;
+        let lead = self.cfg.nominal_rig.gimbal_servo_time_constant_s;
         for k in 0..N_UNITS {
             let err = target - m.gimbal_angle_rad[k];
             // Aim at where the gimbal will be once the servo's lag (Fig. 7's τ) has played out, so

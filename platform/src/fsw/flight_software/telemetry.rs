@@ -71,7 +71,9 @@ impl FlightSoftware {
                 low_supply_pressure: self.modes.is_tripped(Interlock::LowSupplyPressure),
                 overridden: self.modes.overridden(),
                 sun_present: m.sun_angles_rad.is_some(),
-                dmu_bad_frames: self.calibration.bad_dmu_frames(),
+                dmu_bad_frames: self.calibration.dmu_counts.bad,
+                dmu_stale_frames: self.calibration.dmu_counts.stale,
+                dmu_lost_frames: self.calibration.dmu_counts.lost,
                 singularity_measure: singularity,
             },
             timing,
@@ -93,6 +95,7 @@ impl FlightSoftware {
             momentum: self.momentum_status,
             gains: if self.modes.mode() == Mode::Thrusters { self.cfg.thruster_gains } else { self.gains },
             gains_fixed: self.modes.mode() == Mode::Thrusters,
+            rig: shared::telemetry::RigHealth::default(),
         }
     }
 }

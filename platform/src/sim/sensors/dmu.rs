@@ -9,41 +9,22 @@
 //! specific force `f = ω̇ × r + ω × (ω × r) − g K_B` (K_B: inertial vertical in body, Eq. 8;
 //! inertial Z is down, so a level DMU reads `f_z = −1 g`).
 //!
-//! # Wire frame (`DMU_FRAME_LEN` = 28 bytes, modelled on Crossbow's angle-mode packet)
-//!
-//! | byte  | content |
-//! |-------|---------|
-//! | 0     | header `0xFF` |
-//! | 1–6   | roll, pitch, heading: i16 big-endian, `π/2^15` rad per count (±180°, wraps) |
-//! | 7–12  | body rates p, q, r: i16, `k·R_ω/2^15` per count |
-//! | 13–18 | specific force x, y, z: i16, `k·R_a/2^15` per count |
-//! | 19–24 | magnetic field x, y, z: i16, `k·R_B/2^15` per count |
-//! | 25–26 | frame counter: u16 big-endian, +1 per frame, wraps |
-//! | 27    | checksum: sum of bytes 1–26 modulo 256 |
-//!
-//! `R_ω, R_a, R_B` are the configured ranges and `k` is `wire_full_scale_factor` (Crossbow's
-//! packets use 1.5: a word spans 1.5 × the sensor range). Non-angle words saturate at ±2^15.
+//! The bytes on the wire are the Crossbow angle-mode packet of the driver side
+//! ([`crate::hardware::dmu`]): this model encodes them with the same codec the flight software's
+//! calibration decodes them with.
 
 use super::analog::{Quantiser, saturate};
 use super::daq::round_i64;
 use super::errors::TriadErrors;
 use super::noise::raw_sigma_for_quantised;
 use crate::config::{ConfigError, check, invalid};
+use crate::hardware::dmu::{DmuCodec, DmuFrame, DmuWire, DMU_FRAME_LEN};
 use crate::sim::model::effects::Effects;
 use nalgebra::{Quaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use shared::attitude::{euler_from_quat, k_body};
 use shared::units::{DEG_TO_RAD, GAUSS_TO_T};
 use std::f64::consts::PI;
-
-/// Bytes in one DMU frame.
-pub const DMU_FRAME_LEN: usize = 28;
-/// First byte of every frame.
-pub const DMU_HEADER: u8 = 0xFF;
-/// A signed 16-bit word's full scale, 2^15 counts.
-const WORD_FULL_SCALE: f64 = 32768.0;
-/// Number of i16 data words (3 angles + 3 rates + 3 accelerations + 3 fields).
-const N_WORDS: usize = 12;
 
 /// `[sensors.dmu]`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -53,6 +34,10 @@ pub struct DmuConfig {
     pub location_body_m: [f64; 3],
     /// Wire word full scale as a multiple of each sensor's range (see the frame layout).
     pub wire_full_scale_factor: f64,
+    /// The packet's timer word ticks this often [µs].
+    pub timer_tick_us: f64,
+    /// The unit's temperature sensor reads this (the lab's air) [°C].
+    pub temperature_c: f64,
     pub accelerometer: DmuAccelerometerConfig,
     pub rate_gyro: DmuRateGyroConfig,
     pub magnetometer: DmuMagnetometerConfig,
@@ -167,121 +152,20 @@ impl DmuConfig {
         check::non_negative(&format!("{k}.resolution_deg"), e.resolution_deg)?;
         check::non_negative(&format!("{k}.roll_pitch_noise_1sigma_deg"), e.roll_pitch_noise_1sigma_deg)?;
         check::non_negative(&format!("{k}.heading_noise_1sigma_deg"), e.heading_noise_1sigma_deg)?;
-        check::all_finite(&format!("{k}.bias_deg"), &e.bias_deg)
-    }
-}
-
-/// One DMU output frame in SI: what the on-board computer parses from the serial line.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct DmuFrame {
-    pub roll_rad: f64,
-    pub pitch_rad: f64,
-    pub heading_rad: f64,
-    /// Body rates p, q, r [rad/s].
-    pub rate_rad_s: Vector3<f64>,
-    /// Specific force, body axes [m/s²].
-    pub accel_m_s2: Vector3<f64>,
-    /// Magnetic field, body axes [T].
-    pub mag_t: Vector3<f64>,
-    /// Frame counter (+1 per frame, wraps).
-    pub counter: u16,
-}
-
-/// Why a byte string is not a DMU frame.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum DmuFrameError {
-    #[error("DMU frame must be {expected} bytes, got {got}")]
-    Length { expected: usize, got: usize },
-    #[error("DMU frame header is {got:#04x}, expected {expected:#04x}")]
-    Header { got: u8, expected: u8 },
-    #[error("DMU frame checksum is {got:#04x}, computed {computed:#04x}")]
-    Checksum { got: u8, computed: u8 },
-}
-
-/// The checksum over a frame's bytes 1–26: their sum modulo 256.
-pub fn dmu_checksum(frame: &[u8; DMU_FRAME_LEN]) -> u8 {
-    frame[1..DMU_FRAME_LEN - 1].iter().fold(0u8, |s, b| s.wrapping_add(*b))
-}
-
-/// Encoder/decoder of the wire frame, with the per-word scales from the DMU's configured ranges.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DmuCodec {
-    /// SI units per count for each of the 12 words, in frame order, and their inverses.
-    lsb: [f64; N_WORDS],
-    inv_lsb: [f64; N_WORDS],
-}
-
-impl DmuCodec {
-    /// `gravity_m_s2`: the `1 g` of the accelerometer's range (Table 1: 9.81 m/s²).
-    pub fn new(cfg: &DmuConfig, gravity_m_s2: f64) -> DmuCodec {
-        let k = cfg.wire_full_scale_factor / WORD_FULL_SCALE;
-        let angle = PI / WORD_FULL_SCALE;
-        let rate = k * cfg.rate_gyro.range_deg_s * DEG_TO_RAD;
-        let accel = k * cfg.accelerometer.range_g * gravity_m_s2;
-        let mag = k * cfg.magnetometer.range_gauss * GAUSS_TO_T;
-        let lsb = [angle, angle, angle, rate, rate, rate, accel, accel, accel, mag, mag, mag];
-        DmuCodec { lsb, inv_lsb: lsb.map(|l| 1.0 / l) }
+        check::all_finite(&format!("{k}.bias_deg"), &e.bias_deg)?;
+        check::positive(&format!("{KEY}.timer_tick_us"), self.timer_tick_us)?;
+        check::all_finite(&format!("{KEY}.temperature_c"), &[self.temperature_c])
     }
 
-    /// SI units per count of word `i` (0–2 angles, 3–5 rates, 6–8 accelerations, 9–11 field).
-    pub fn lsb(&self, i: usize) -> Option<f64> {
-        self.lsb.get(i).copied()
-    }
-
-    pub fn encode(&self, f: &DmuFrame) -> [u8; DMU_FRAME_LEN] {
-        let values = [
-            f.roll_rad,
-            f.pitch_rad,
-            f.heading_rad,
-            f.rate_rad_s.x,
-            f.rate_rad_s.y,
-            f.rate_rad_s.z,
-            f.accel_m_s2.x,
-            f.accel_m_s2.y,
-            f.accel_m_s2.z,
-            f.mag_t.x,
-            f.mag_t.y,
-            f.mag_t.z,
-        ];
-        let mut out = [0u8; DMU_FRAME_LEN];
-        out[0] = DMU_HEADER;
-        for (i, (v, inv)) in values.iter().zip(&self.inv_lsb).enumerate() {
-            let c = round_i64(v * inv);
-            // Angles wrap (±180° is one turn); the other words saturate. NaN encodes as 0.
-            let word = if i < 3 { c as i16 } else { c.clamp(i64::from(i16::MIN), i64::from(i16::MAX)) as i16 };
-            out[1 + 2 * i..3 + 2 * i].copy_from_slice(&word.to_be_bytes());
-        }
-        out[25..27].copy_from_slice(&f.counter.to_be_bytes());
-        out[DMU_FRAME_LEN - 1] = dmu_checksum(&out);
-        out
-    }
-
-    /// Parses one frame; wrong length, header or checksum is an error.
-    pub fn decode(&self, bytes: &[u8]) -> Result<DmuFrame, DmuFrameError> {
-        let frame: &[u8; DMU_FRAME_LEN] =
-            bytes.try_into().map_err(|_| DmuFrameError::Length { expected: DMU_FRAME_LEN, got: bytes.len() })?;
-        if frame[0] != DMU_HEADER {
-            return Err(DmuFrameError::Header { got: frame[0], expected: DMU_HEADER });
-        }
-        let computed = dmu_checksum(frame);
-        if frame[DMU_FRAME_LEN - 1] != computed {
-            return Err(DmuFrameError::Checksum { got: frame[DMU_FRAME_LEN - 1], computed });
-        }
-        Ok(self.words(frame))
-    }
-
-    /// The frame's words in SI (no checks).
-    fn words(&self, b: &[u8; DMU_FRAME_LEN]) -> DmuFrame {
-        let w: [f64; N_WORDS] =
-            std::array::from_fn(|i| f64::from(i16::from_be_bytes([b[1 + 2 * i], b[2 + 2 * i]])) * self.lsb[i]);
-        DmuFrame {
-            roll_rad: w[0],
-            pitch_rad: w[1],
-            heading_rad: w[2],
-            rate_rad_s: Vector3::new(w[3], w[4], w[5]),
-            accel_m_s2: Vector3::new(w[6], w[7], w[8]),
-            mag_t: Vector3::new(w[9], w[10], w[11]),
-            counter: u16::from_be_bytes([b[25], b[26]]),
+    /// What the packet's decoder must know of this unit.
+    pub fn wire(&self, gravity_m_s2: f64) -> DmuWire {
+        DmuWire {
+            wire_full_scale_factor: self.wire_full_scale_factor,
+            rate_range_deg_s: self.rate_gyro.range_deg_s,
+            accel_range_g: self.accelerometer.range_g,
+            mag_range_gauss: self.magnetometer.range_gauss,
+            gravity_m_s2,
+            timer_tick_us: self.timer_tick_us,
         }
     }
 }
@@ -333,7 +217,7 @@ pub(crate) struct Dmu {
     angle_bias: [f64; 3],
     quantise: bool,
     codec: DmuCodec,
-    counter: u16,
+    temperature_c: f64,
 }
 
 impl Dmu {
@@ -385,15 +269,16 @@ impl Dmu {
             angle_resolution: Quantiser::new(angle_resolution),
             angle_bias: if on { e.bias_deg.map(|b| b * DEG_TO_RAD) } else { [0.0; 3] },
             quantise: effects.quantisation,
-            codec: DmuCodec::new(cfg, gravity_m_s2),
-            counter: 0,
+            codec: DmuCodec::new(&cfg.wire(gravity_m_s2)),
+            temperature_c: cfg.temperature_c,
         }
     }
 
-    /// One frame: the DMU's values (as parsed by the computer when quantisation is on, the
-    /// unquantised values when it is off) and the bytes on the wire.
+    /// One packet at rig time `t_s`: the DMU's values (as parsed by the computer when
+    /// quantisation is on, the unquantised values when it is off) and the bytes on the wire.
     pub fn read(
         &mut self,
+        t_s: f64,
         q: &Quaternion<f64>,
         omega: &Vector3<f64>,
         omega_dot: &Vector3<f64>,
@@ -415,9 +300,9 @@ impl Dmu {
             rate_rad_s: triad(&self.rate_errors, &self.rate, omega, &z[3..6]),
             accel_m_s2: triad(&self.accel_errors, &self.accel, &f, &z[6..9]),
             mag_t: triad(&self.mag_errors, &self.mag, field_body_t, &z[9..12]),
-            counter: self.counter,
+            temperature_c: self.temperature_c,
+            timer: self.codec.timer_at(t_s),
         };
-        self.counter = self.counter.wrapping_add(1);
         let bytes = self.codec.encode(&frame);
         let parsed = if self.quantise { self.codec.words(&bytes) } else { frame };
         (parsed, bytes)
@@ -435,15 +320,5 @@ mod tests {
             assert!((-PI..=PI).contains(&w), "{x} → {w}");
             assert!(((x - w) / (2.0 * PI) - ((x - w) / (2.0 * PI)).round()).abs() < 1e-12);
         }
-    }
-
-    #[test]
-    fn checksum_is_the_byte_sum() {
-        let mut f = [0u8; DMU_FRAME_LEN];
-        f[0] = DMU_HEADER;
-        f[1] = 200;
-        f[26] = 100;
-        f[27] = 7; // not counted
-        assert_eq!(dmu_checksum(&f), 44);
     }
 }

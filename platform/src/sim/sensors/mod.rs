@@ -31,7 +31,8 @@ pub mod tachometer;
 use crate::config::{ConfigError, check};
 use crate::sim::model::effects::Effects;
 use daq::{AdcSample, DaqConfig};
-use dmu::{DMU_DRAWS, DMU_FRAME_LEN, Dmu, DmuConfig, DmuFrame};
+use crate::hardware::dmu::{DMU_FRAME_LEN, DmuFrame};
+use dmu::{DMU_DRAWS, Dmu, DmuConfig};
 use gimbal_sensors::{GimbalPotentiometerConfig, GimbalRateConfig};
 use magnetometer::MagnetometerConfig;
 use nalgebra::{Quaternion, Vector3};
@@ -222,7 +223,7 @@ impl Sensors {
         );
         let p = 8 + 3 * u;
         let zd: [f64; DMU_DRAWS] = std::array::from_fn(|k| z[p + 2 + k]);
-        let (dmu, dmu_bytes) = self.dmu.read(&truth.q, &truth.omega, &truth.omega_dot, &field_body, &zd);
+        let (dmu, dmu_bytes) = self.dmu.read(truth.t_s, &truth.q, &truth.omega, &truth.omega_dot, &field_body, &zd);
         Readings {
             t_s: truth.t_s,
             sun,
