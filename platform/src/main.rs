@@ -61,9 +61,21 @@ enum Command {
     /// Run the simulated rig and the flight software at 200 Hz in real time, record the session,
     /// and serve the WebSocket link (/ws), the ground station (/) and the sessions.
     Serve {
-        /// Rig configuration: the simulated rig's truth (`--config` is the older name).
-        #[arg(long, visible_alias = "config", default_value = "assets/iacs.toml")]
-        rig: PathBuf,
+        /// The simulated rig: `sim` (its truth from assets/iacs.toml) or a rig file, the
+        /// simulated rig's truth (`--config` is the older name). Default: [rig] of --hardware.
+        #[arg(long, visible_alias = "config")]
+        rig: Option<String>,
+        /// Fly a rig in another process at HOST:PORT (docs/rig-protocol.md), e.g. one started
+        /// with `platform rig --listen HOST:PORT`, instead of the simulation in this process.
+        #[arg(long, value_name = "HOST:PORT", conflicts_with = "rig")]
+        rig_connect: Option<String>,
+        /// The remote rig's timing: lockstep or real_time (default: [remote_rig] of --hardware).
+        #[arg(long)]
+        rig_timing: Option<String>,
+        /// The hardware file: which rig and how to reach it (default: the shipped
+        /// assets/hardware.toml).
+        #[arg(long)]
+        hardware: Option<PathBuf>,
         /// The reference model run beside the rig as its shadow (docs/shadow.md): a rig
         /// configuration (default: the nominal assets/iacs.toml, whatever `--rig` is).
         #[arg(long)]
@@ -111,6 +123,28 @@ enum Command {
         /// Pin the control loop to this CPU.
         #[arg(long)]
         pin_cpu: Option<usize>,
+    },
+    /// Run the simulated rig as its own process, serving one platform at a time over the rig
+    /// protocol (docs/rig-protocol.md): `platform serve --rig-connect HOST:PORT` flies it.
+    Rig {
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:7100")]
+        listen: String,
+        /// The simulated rig's truth.
+        #[arg(long, default_value = "assets/iacs.toml")]
+        rig: PathBuf,
+        /// Initial tilt of the simulated platform, roll and pitch [deg].
+        #[arg(long, num_args = 2, allow_negative_numbers = true, value_names = ["ROLL", "PITCH"])]
+        tilt_deg: Option<Vec<f64>>,
+        /// Sensor-noise seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Serve one platform, then exit.
+        #[arg(long)]
+        once: bool,
+        /// The hardware file whose [remote_rig] limits apply (default: the shipped one).
+        #[arg(long)]
+        hardware: Option<PathBuf>,
     },
     /// Write a session's channels as plain CSV, one file per channel (--csv DIR), or as one file
     /// in the diagnosis log format of docs/diagnosis.md (--diagnosis-csv FILE).
@@ -197,6 +231,53 @@ enum Command {
     },
 }
 
+/// The simulated rig's start: tilted by `--tilt-deg`, gimbals at the RW lock.
+fn initial_state(tilt_deg: Option<Vec<f64>>) -> Result<platform::hardware::simulated::InitialState> {
+    let tilt = tilt_deg.unwrap_or_default();
+    if tilt.iter().any(|v| !v.is_finite() || v.abs() >= 30.0) {
+        bail!("--tilt-deg: roll and pitch must be finite and inside the ±30° stops, got {tilt:?}");
+    }
+    Ok(platform::hardware::simulated::InitialState {
+        euler_deg: [tilt.first().copied().unwrap_or(0.0), tilt.get(1).copied().unwrap_or(0.0), 0.0],
+        gimbal_deg: [90.0; 4],
+        ..Default::default()
+    })
+}
+
+/// The rig `platform serve` flies, from its flags and the hardware file (flags win).
+fn rig_source(
+    rig: Option<String>,
+    connect: Option<String>,
+    timing: Option<String>,
+    hardware: Option<&std::path::Path>,
+) -> Result<platform::link::RigSource> {
+    use platform::hardware::remote::{HardwareFile, RigChoiceKind};
+    let file = match hardware {
+        Some(p) => HardwareFile::load(p)?,
+        None => HardwareFile::default_file(),
+    };
+    let mut remote = file.remote_rig.clone();
+    if let Some(t) = timing {
+        remote.timing = t.parse().map_err(|e| anyhow::anyhow!("--rig-timing: {e}"))?;
+    }
+    let sim = |path: &str| -> Result<platform::link::RigSource> {
+        let config = platform::sim::config::RigConfig::load(std::path::Path::new(path))?;
+        Ok(platform::link::RigSource::Sim { config, name: path.to_string() })
+    };
+    match (rig.as_deref(), connect) {
+        (_, Some(addr)) => {
+            remote.connect = addr;
+            Ok(platform::link::RigSource::Remote(remote))
+        }
+        (Some("sim"), None) => sim("assets/iacs.toml"),
+        (Some(path), None) => sim(path),
+        (None, None) => match file.rig.kind {
+            RigChoiceKind::Sim => sim("assets/iacs.toml"),
+            RigChoiceKind::Remote => Ok(platform::link::RigSource::Remote(remote)),
+        },
+    }
+}
+
 /// `platform serve`'s scheduling flags, for the benchmarks that start one.
 fn serve_args(rt_priority: Option<i32>, pin_cpu: Option<usize>, no_shadow: bool) -> Vec<String> {
     let mut a = Vec::new();
@@ -281,7 +362,10 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Serve {
-            rig: config,
+            rig: rig_flag,
+            rig_connect,
+            rig_timing,
+            hardware,
             model,
             no_shadow,
             shadow_config,
@@ -298,7 +382,7 @@ fn run(cli: Cli) -> Result<()> {
             rt_priority,
             pin_cpu,
         } => {
-            let rig = platform::sim::config::RigConfig::load(&config)?;
+            let rig = rig_source(rig_flag, rig_connect, rig_timing, hardware.as_deref())?;
             let flight_path = flight;
             let flight = match &flight_path {
                 Some(p) => platform::fsw::config::FlightConfig::load(p)?,
@@ -316,15 +400,7 @@ fn run(cli: Cli) -> Result<()> {
             {
                 bail!("--duration must be a positive number of seconds, got {d}");
             }
-            let tilt = tilt_deg.unwrap_or_default();
-            if tilt.iter().any(|v| !v.is_finite() || v.abs() >= 30.0) {
-                bail!("--tilt-deg: roll and pitch must be finite and inside the ±30° stops, got {tilt:?}");
-            }
-            let initial = platform::hardware::simulated::InitialState {
-                euler_deg: [tilt.first().copied().unwrap_or(0.0), tilt.get(1).copied().unwrap_or(0.0), 0.0],
-                gimbal_deg: [90.0; 4],
-                ..Default::default()
-            };
+            let initial = initial_state(tilt_deg)?;
             let shadow = if no_shadow {
                 None
             } else {
@@ -362,6 +438,26 @@ fn run(cli: Cli) -> Result<()> {
                 realtime: platform::link::control_loop::Realtime { priority: rt_priority, cpu: pin_cpu },
                 flight_source: platform::executive::batch::flight_source(flight_path.as_deref()),
             })
+        }
+        Command::Rig { listen, rig, tilt_deg, seed, once, hardware } => {
+            let file = match &hardware {
+                Some(p) => platform::hardware::remote::HardwareFile::load(p)?,
+                None => platform::hardware::remote::HardwareFile::default_file(),
+            };
+            let config = platform::sim::config::RigConfig::load(&rig)?;
+            let initial = initial_state(tilt_deg)?;
+            let sim = platform::hardware::simulated::SimulatedRig::new(&config, &initial, seed)
+                .map_err(|e| anyhow::anyhow!("rig {}: {e}", rig.display()))?
+                .named(rig.display().to_string());
+            let listener = std::net::TcpListener::bind(&listen)
+                .map_err(|e| anyhow::anyhow!("--listen {listen}: cannot listen: {e}"))?;
+            println!("rig: listening on {} (docs/rig-protocol.md); the simulated rig of {}", listener.local_addr()?, rig.display());
+            let opts = platform::hardware::remote::server::RigServerOptions {
+                max_message_bytes: file.remote_rig.max_message_bytes,
+                max_repeated_samples: file.remote_rig.max_repeated_samples,
+                once,
+            };
+            platform::hardware::remote::server::serve(sim, listener, &opts)
         }
         Command::Export { session, csv: _, diagnosis_csv: Some(out) } => {
             platform::diagnosis::cli::export_csv(&session, &out)

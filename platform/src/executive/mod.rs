@@ -10,10 +10,11 @@ pub mod rerun;
 
 use crate::fsw::commands::Incoming;
 use crate::fsw::flight_software::{FlightSoftware, TickReport};
-use crate::hardware::{Hardware, HardwareError, RawOutputs};
+use crate::hardware::{Hardware, HardwareError, RawInputs, RawOutputs};
 use crate::session::schema::{Channels, CommandRecord, SessionMessage};
 use crate::session::{ChannelId, Payload, Record, RecordSender};
-use shared::telemetry::{LoopTiming, Telemetry};
+use shared::mode::{Event, Mode};
+use shared::telemetry::{LoopTiming, RigState, Telemetry, TruthFrame};
 
 /// Where a tick's records go.
 pub struct SessionSink {
@@ -36,6 +37,14 @@ impl SessionSink {
     }
 }
 
+/// The rig link as the executive sees it (serve): up, or down with the reason and the tick of
+/// the next attempt to reopen it.
+#[derive(Debug, Clone, PartialEq)]
+enum Link {
+    Up,
+    Down { why: String, retry_at_tick: u64 },
+}
+
 /// The executive: the flight software, its hardware, and the session sink.
 pub struct Executive<H: Hardware> {
     pub hw: H,
@@ -43,6 +52,14 @@ pub struct Executive<H: Hardware> {
     pub sink: Option<SessionSink>,
     report: TickReport,
     ticks: u64,
+    link: Link,
+    times_lost: u64,
+    /// Rig time of the last sample [s] (a tick without the rig carries on from it).
+    t_s: f64,
+    /// Ticks between attempts to reopen a lost rig.
+    reopen_every: u64,
+    /// Events of the link (lost, back) for the next tick's report.
+    pending_events: Vec<Event>,
 }
 
 /// What one tick returns to its caller.
@@ -53,15 +70,57 @@ pub struct TickResult {
 
 impl<H: Hardware> Executive<H> {
     pub fn new(hw: H, fsw: FlightSoftware, sink: Option<SessionSink>) -> Executive<H> {
-        Executive { hw, fsw, sink, report: TickReport::default(), ticks: 0 }
+        Executive {
+            hw,
+            fsw,
+            sink,
+            report: TickReport::default(),
+            ticks: 0,
+            link: Link::Up,
+            times_lost: 0,
+            t_s: 0.0,
+            reopen_every: 200,
+            pending_events: Vec::new(),
+        }
+    }
+
+    /// Reopens a lost rig every `every_s` of ticks (serve).
+    pub fn with_reopen_interval(mut self, every_s: f64) -> Executive<H> {
+        self.reopen_every = ((every_s / self.hw.period_s()).round() as u64).max(1);
+        self
     }
 
     pub fn ticks(&self) -> u64 {
         self.ticks
     }
 
+    /// Whether the rig answers now, and if not why.
+    pub fn rig_lost(&self) -> Option<&str> {
+        match &self.link {
+            Link::Up => None,
+            Link::Down { why, .. } => Some(why),
+        }
+    }
+
+    /// Opens and activates the rig (its outputs safe before the first write). A rig that is
+    /// not there does not stop a served platform: it starts lost and is tried again.
+    pub fn start(&mut self) -> Result<(), HardwareError> {
+        let r = self.hw.open().and_then(|()| self.hw.activate());
+        if let Err(e) = &r {
+            self.link = Link::Down { why: e.to_string(), retry_at_tick: self.reopen_every };
+        }
+        r
+    }
+
+    /// Outputs safe and the rig let go (exit, SIGTERM, the end of a run).
+    pub fn stop(&mut self) {
+        self.hw.close();
+    }
+
     /// One tick with the operators' `commands` (each numbered, with who sent it), `timing` of
-    /// the previous tick. Their answers, in their order, are in [`Self::last_report`].
+    /// the previous tick. Their answers, in their order, are in [`Self::last_report`]. A driver
+    /// error ends the tick (batch runs and replays stop on it; `serve` uses
+    /// [`Self::tick_supervised`]).
     pub fn tick(
         &mut self,
         commands: impl IntoIterator<Item = Incoming>,
@@ -71,15 +130,95 @@ impl<H: Hardware> Executive<H> {
         let truth = self.hw.truth();
         self.report.events.clear();
         self.report.outcomes.clear();
-        let (out, mut tel) = self.fsw.tick(&raw, commands, timing, &mut self.report);
+        let (out, tel) = self.fsw.tick(&raw, commands, timing, &mut self.report);
+        // Safe is safe outputs, whatever a law left in the commands.
+        let out = if self.fsw.mode() == Mode::Safe { RawOutputs::safe() } else { out };
         self.hw.write(&out)?;
+        let tel = self.finish(Some((&raw, &out)), tel, truth);
+        Ok(TickResult { telemetry: tel, outputs: out })
+    }
+
+    /// One tick that never fails: a lost rig (or one that fails a tick) sends the flight
+    /// software to Safe with an alert, the outputs safe; ticks go on without it (telemetry marked
+    /// lost, commands refused) and the rig is reopened every `reopen_interval`; when it answers,
+    /// the platform flies it in Safe until the operator commands a mode.
+    pub fn tick_supervised(&mut self, commands: &mut Vec<Incoming>, timing: LoopTiming) -> TickResult {
+        if let Link::Down { retry_at_tick, .. } = self.link
+            && self.ticks >= retry_at_tick
+        {
+            match self.hw.open().and_then(|()| self.hw.activate()) {
+                Ok(()) => {
+                    self.link = Link::Up;
+                    let e = self.fsw.rig_back(self.t_s, &self.hw.describe().to_string());
+                    self.pending_events.push(e);
+                }
+                Err(e) => {
+                    self.link = Link::Down { why: e.to_string(), retry_at_tick: self.ticks + self.reopen_every };
+                }
+            }
+        }
+        if self.link == Link::Up {
+            match self.hw.read() {
+                Ok(raw) => {
+                    let truth = self.hw.truth();
+                    self.report.events.clear();
+                    self.report.outcomes.clear();
+                    self.report.events.append(&mut self.pending_events);
+                    let (out, tel) = self.fsw.tick(&raw, commands.drain(..), timing, &mut self.report);
+                    let out = if self.fsw.mode() == Mode::Safe { RawOutputs::safe() } else { out };
+                    let written = self.hw.write(&out);
+                    let tel = self.finish(Some((&raw, &out)), tel, truth);
+                    if let Err(e) = written {
+                        self.lose(e);
+                    }
+                    return TickResult { telemetry: tel, outputs: out };
+                }
+                Err(e) => self.lose(e),
+            }
+        }
+        let why = self.rig_lost().unwrap_or("the rig failed").to_string();
+        self.report.events.clear();
+        self.report.outcomes.clear();
+        self.report.events.append(&mut self.pending_events);
+        self.t_s += self.hw.period_s();
+        let tel = self.fsw.tick_without_rig(self.t_s, &why, commands.drain(..), timing, &mut self.report);
+        let tel = self.finish(None, tel, None);
+        TickResult { telemetry: tel, outputs: RawOutputs::safe() }
+    }
+
+    /// The rig failed: outputs safe (best effort), the flight software to Safe with the reason.
+    fn lose(&mut self, e: HardwareError) {
+        let _ = self.hw.safe();
+        let why = e.to_string();
+        let retry_at_tick = if e.is_retryable() { self.ticks + 1 } else { self.ticks + self.reopen_every };
+        if !e.is_retryable() {
+            self.hw.close();
+        }
+        if self.link == Link::Up {
+            self.times_lost += 1;
+            let ev = self.fsw.rig_lost(self.t_s, &why);
+            self.pending_events.push(ev);
+        }
+        self.link = Link::Down { why, retry_at_tick };
+    }
+
+    /// The frame's rig health, the tick counted, the records sent.
+    fn finish(&mut self, io: Option<(&RawInputs, &RawOutputs)>, mut tel: Telemetry, truth: Option<TruthFrame>) -> Telemetry {
         tel.truth = truth;
+        tel.rig = self.hw.health();
+        tel.rig.state = if self.link == Link::Up { RigState::Connected } else { RigState::Lost };
+        tel.rig.times_lost = self.times_lost;
+        if let Some((raw, _)) = io {
+            self.t_s = raw.t_s;
+        }
         let tick = self.ticks;
         self.ticks += 1;
         if let Some(s) = &self.sink {
-            let t = raw.t_s;
-            s.send(s.channels.raw_inputs, t, SessionMessage::RawInputs(raw));
-            s.send(s.channels.raw_outputs, t, SessionMessage::RawOutputs(out));
+            let t = tel.t_s;
+            if let Some((raw, out)) = io {
+                s.send(s.channels.raw_inputs, t, SessionMessage::RawInputs(*raw));
+                s.send(s.channels.raw_outputs, t, SessionMessage::RawOutputs(*out));
+            }
             if tick.is_multiple_of(s.derived_every.max(1)) {
                 // The truth has its own channel: not twice in the file.
                 s.send(s.channels.telemetry, t, SessionMessage::Telemetry(Box::new(Telemetry { truth: None, ..tel })));
@@ -100,7 +239,7 @@ impl<H: Hardware> Executive<H> {
                 s.send(s.channels.events, t, SessionMessage::Event(e.clone()));
             }
         }
-        Ok(TickResult { telemetry: tel, outputs: out })
+        tel
     }
 
     /// Events and outcomes of the last tick.

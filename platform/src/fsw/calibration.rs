@@ -126,6 +126,11 @@ impl Calibration {
         }
     }
 
+    /// Forgets the last DMU packet (a rig that comes back starts a new stream).
+    pub fn restart_dmu(&mut self) {
+        self.last_timer = None;
+    }
+
     /// DMU frames that failed their header or checksum since start.
     pub fn bad_dmu_frames(&self) -> u64 {
         self.dmu_counts.bad

@@ -27,7 +27,7 @@ use crate::hardware::{RawInputs, RawOutputs};
 use crate::fsw::nominal::UnitGeometry;
 use nalgebra::{Matrix3x4, Quaternion, Vector4};
 use shared::attitude::tilt;
-use shared::mode::{Event, EventKind, Mode};
+use shared::mode::{CommandOutcome, Event, EventKind, Mode};
 use shared::rig::{AttitudeSource, GainSet, N_UNITS};
 use shared::telemetry::{LoopTiming, MomentumStatus, Telemetry};
 use shared::units::DEG_TO_RAD;
@@ -80,6 +80,8 @@ pub struct FlightSoftware {
     moi_t0_s: f64,
     seq: u64,
     last_mode: Mode,
+    /// The last frame made from the rig's inputs: what a tick without a rig repeats, marked.
+    last_telemetry: Option<Telemetry>,
 }
 
 impl FlightSoftware {
@@ -123,6 +125,7 @@ impl FlightSoftware {
             moi_t0_s: 0.0,
             seq: 0,
             last_mode: Mode::Idle,
+            last_telemetry: None,
             cfg: cfg.clone(),
         })
     }
@@ -184,7 +187,64 @@ impl FlightSoftware {
         let moi = self.moi_tick(&m, &att.solution, &cmds.wheel_accel_rad_s2);
         let tel = self.telemetry(&m, &att, tilt_rad, cmds, singularity, moi, timing);
         self.seq += 1;
+        self.last_telemetry = Some(tel);
         (out, tel)
+    }
+
+    /// The rig is lost (`why`): the flight software goes to Safe at once and stays there until
+    /// the operator commands a mode after the rig is back. The event says so.
+    pub fn rig_lost(&mut self, t_s: f64, why: &str) -> Event {
+        self.sequencer = Sequencer::new(&self.cfg.sequencer, self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD);
+        let mut e = self.modes.safe(t_s, &format!("rig lost: {why}"));
+        e.kind = EventKind::InterlockTrip;
+        e
+    }
+
+    /// The rig answers again: its estimates start afresh (the platform may have moved while
+    /// nobody watched), and the mode stays Safe.
+    pub fn rig_back(&mut self, t_s: f64, rig: &str) -> Event {
+        self.attitude = AttitudeEstimator::new(&self.cfg.estimation, self.attitude.selected());
+        self.calibration.restart_dmu();
+        Event {
+            t_s,
+            kind: EventKind::Info,
+            message: format!("rig back: {rig}; the mode stays safe until you command one"),
+        }
+    }
+
+    /// A tick without the rig: no inputs, so no estimation and no control; the operators'
+    /// commands are answered (refused: nothing can be flown), and the frame is the last one
+    /// made from the rig's inputs, at time `t_s`, in Safe, numbered on.
+    pub fn tick_without_rig(
+        &mut self,
+        t_s: f64,
+        why: &str,
+        commands: impl IntoIterator<Item = Incoming>,
+        timing: LoopTiming,
+        report: &mut TickReport,
+    ) -> Telemetry {
+        for c in commands {
+            let reason = format!("the rig is lost ({why}); the platform is in Safe and waits for it");
+            report.events.push(Event {
+                t_s,
+                kind: EventKind::CommandRejected,
+                message: format!("{} rejected: {reason}", c.command.name()),
+            });
+            report.outcomes.push(Answered {
+                seq: c.seq,
+                source: c.source,
+                command: c.command,
+                outcome: CommandOutcome::Rejected { reason },
+            });
+        }
+        let mut tel = self.last_telemetry.unwrap_or_default();
+        tel.seq = self.seq;
+        tel.t_s = t_s;
+        tel.mode = self.modes.mode();
+        tel.timing = timing;
+        tel.truth = None;
+        self.seq += 1;
+        tel
     }
 
     /// How a momentum dump that ended this tick ended, as an event.

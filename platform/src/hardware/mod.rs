@@ -9,6 +9,7 @@
 //! format on the driver side.
 
 pub mod dmu;
+pub mod remote;
 pub mod replay;
 pub mod simulated;
 

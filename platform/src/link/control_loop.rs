@@ -95,9 +95,11 @@ pub struct LoopReport {
 /// At most this many commands go into one tick (a burst waits for the next tick).
 const MAX_COMMANDS_PER_TICK: usize = 16;
 
-/// Runs `ex` at its hardware's period until `stop` is set or the driver fails; every frame also
-/// goes to the shadow model's queue, if there is one, without waiting. Each tick's start is
-/// waited for by sleeping until `spin` before it and spinning the rest (`link.loop_spin_us`).
+/// Runs `ex` at its hardware's period until `stop` is set; every frame also goes to the shadow
+/// model's queue, if there is one, without waiting. Each tick's start is waited for by sleeping
+/// until `spin` before it and spinning the rest (`link.loop_spin_us`). The rig is opened first
+/// (a rig that is not there yet is tried again: the loop goes on without it, in Safe), and its
+/// outputs are made safe and the rig let go when the loop ends, also when it panics.
 pub fn run<H: Hardware>(
     mut ex: Executive<H>,
     commands: Receiver<Incoming>,
@@ -107,6 +109,37 @@ pub fn run<H: Hardware>(
     stop: Arc<AtomicBool>,
     spin: Duration,
 ) -> Result<u64, String> {
+    if let Err(e) = ex.start() {
+        println!("rig: {e}; the platform starts in Safe and tries again");
+    }
+    let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        ticks(&mut ex, &commands, &telemetry, &reports, shadow.as_ref(), &stop, spin)
+    }));
+    // Whatever ended the loop, the rig is left with safe outputs.
+    let _ = ex.hw.safe();
+    ex.stop();
+    match ran {
+        Ok(()) => Ok(ex.ticks()),
+        Err(p) => {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".into());
+            Err(format!("the control loop panicked ({what}); the rig's outputs were made safe"))
+        }
+    }
+}
+
+fn ticks<H: Hardware>(
+    ex: &mut Executive<H>,
+    commands: &Receiver<Incoming>,
+    telemetry: &tokio::sync::broadcast::Sender<Arc<Telemetry>>,
+    reports: &tokio::sync::mpsc::UnboundedSender<LoopReport>,
+    shadow: Option<&SyncSender<Arc<Telemetry>>>,
+    stop: &AtomicBool,
+    spin: Duration,
+) {
     let period = Duration::from_secs_f64(ex.hw.period_s());
     precise_sleep();
     let mut next = Instant::now();
@@ -133,14 +166,15 @@ pub fn run<H: Hardware>(
                 Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
             }
         }
-        let r = ex.tick(batch.drain(..), timing).map_err(|e| e.to_string())?;
+        let r = ex.tick_supervised(&mut batch, timing);
         let rep = ex.last_report();
         if !rep.outcomes.is_empty() || !rep.events.is_empty() {
             let outcomes = rep.outcomes.iter().map(|a| (a.seq, a.outcome.clone())).collect();
             let _ = reports.send(LoopReport { t_s: r.telemetry.t_s, outcomes, events: rep.events.clone() });
         }
         let frame = Arc::new(r.telemetry);
-        if let Some(s) = &shadow {
+        // Frames made without the rig hold no new measurement: the shadow does not see them.
+        if let Some(s) = shadow.filter(|_| frame.rig.state == shared::telemetry::RigState::Connected) {
             // A full queue drops the frame: the shadow sees the gap and starts afresh.
             let _ = s.try_send(frame.clone());
         }
@@ -154,7 +188,6 @@ pub fn run<H: Hardware>(
         }
         timing = LoopTiming { tick_s: took.as_secs_f64(), jitter_s: jitter, overruns, wall_unix_ns: 0 };
     }
-    Ok(ex.ticks())
 }
 
 /// The wall clock now [Unix ns] (0 if the clock reads before 1970).

@@ -17,7 +17,9 @@ use crate::config::{self, ConfigError, check, invalid};
 use crate::executive::{Executive, SessionSink};
 use crate::fsw::config::FlightConfig;
 use crate::fsw::flight_software::FlightSoftware;
+use crate::hardware::remote::{RemoteRig, RemoteRigConfig};
 use crate::hardware::simulated::{InitialState, SimulatedRig};
+use crate::hardware::Hardware;
 use crate::session::schema::Channels;
 use crate::session::{Recorder, RecorderConfig, RecorderThread, SessionInfo};
 use crate::sim::config::RigConfig;
@@ -114,9 +116,30 @@ impl LinkConfig {
     }
 }
 
+/// The rig `platform serve` flies.
+pub enum RigSource {
+    /// The simulation in this process, with its truth `config` (from the file `name`).
+    Sim { config: RigConfig, name: String },
+    /// A rig in another process (docs/rig-protocol.md).
+    Remote(RemoteRigConfig),
+}
+
+impl RigSource {
+    /// The rig behind the boundary, not yet opened; `initial` and `seed` are the simulated
+    /// rig's.
+    pub fn hardware(&self, initial: &InitialState, seed: u64, period_s: f64) -> Result<Box<dyn Hardware + Send>> {
+        Ok(match self {
+            RigSource::Sim { config, name } => Box::new(
+                SimulatedRig::new(config, initial, seed).map_err(|e| anyhow!("rig {name}: {e}"))?.named(name.clone()),
+            ),
+            RigSource::Remote(cfg) => Box::new(RemoteRig::new(cfg.clone(), period_s)),
+        })
+    }
+}
+
 /// `platform serve`'s options.
 pub struct ServeOptions {
-    pub rig: RigConfig,
+    pub rig: RigSource,
     pub flight: FlightConfig,
     pub link: LinkConfig,
     pub bind: SocketAddr,
@@ -176,13 +199,19 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     std::fs::create_dir_all(&opts.sessions_dir)
         .with_context(|| format!("{}: cannot create the sessions folder", opts.sessions_dir.display()))?;
 
-    let rig = SimulatedRig::new(&opts.rig, &opts.initial, opts.seed).map_err(|e| anyhow!("rig: {e}"))?;
+    let rig = opts.rig.hardware(&opts.initial, opts.seed, opts.flight.executive.period_s)?;
+    let described = rig.describe();
+    println!("rig: {described}");
     let fsw = FlightSoftware::new(&opts.flight).map_err(|e| anyhow!("flight software: {e}"))?;
     let id = SessionInfo::unique_id("serve");
     let live = format!("{id}.mcap");
     let path = opts.sessions_dir.join(&live);
     let info = SessionInfo::new(id.clone())
-        .with_config("rig", &opts.rig)?
+        .with_config("rig", &match &opts.rig {
+            RigSource::Sim { config, .. } => Some(config),
+            RigSource::Remote(_) => None,
+        })?
+        .with_config("rig_connected", &described)?
         .with_config("flight", &opts.flight_source)?
         .with_config("kind", &"served")?
         .with_config("shadow_model", &opts.shadow.as_ref().map(|s| (&s.name, &s.model)))?;
@@ -193,18 +222,22 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let sender = recorder.sender().ok_or_else(|| anyhow!("recorder thread has no sender"))?;
     let shadow_recorder = (sender.clone(), channels.shadow, channels.shadow_models);
     let sink = SessionSink { sender, channels, blocking: false, derived_every: rc.derived_every_ticks };
-    let ex = Executive::new(rig, fsw, Some(sink));
+    let reopen_s = match &opts.rig {
+        RigSource::Remote(c) => c.reconnect_interval_s,
+        RigSource::Sim { .. } => 1.0,
+    };
+    let ex = Executive::new(rig, fsw, Some(sink)).with_reopen_interval(reopen_s);
 
     let (tel_tx, _) = tokio::sync::broadcast::channel(256);
     let (cmd_tx, cmd_rx) = std::sync::mpsc::sync_channel(64);
     let (rep_tx, mut rep_rx) = tokio::sync::mpsc::unbounded_channel();
     let summary = PlatformSummary {
         period_s: opts.flight.executive.period_s,
-        hardware: "simulated".into(),
+        hardware: described.to_string(),
         modes: Mode::ALL.to_vec(),
-        tilt_limit_deg: opts.rig.air_bearing.tilt_limit_deg,
+        tilt_limit_deg: opts.flight.nominal_rig.tilt_limit_deg,
         gimbal_lock_angle_deg: opts.flight.modes.rw_lock_angle_deg,
-        lamp_direction_inertial: opts.rig.sensors.environment.lamp_direction_inertial,
+        lamp_direction_inertial: opts.flight.nominal_rig.lamp_direction_inertial,
     };
     let mut hub = hub::Hub::new(
         opts.link.clone(),
