@@ -451,7 +451,11 @@ fn run(cli: Cli) -> Result<()> {
                 .named(rig.display().to_string());
             let listener = std::net::TcpListener::bind(&listen)
                 .map_err(|e| anyhow::anyhow!("--listen {listen}: cannot listen: {e}"))?;
-            println!("rig: listening on {} (docs/rig-protocol.md); the simulated rig of {}", listener.local_addr()?, rig.display());
+            println!(
+                "rig: listening on {} (docs/rig-protocol.md); the simulated rig of {}",
+                listener.local_addr()?,
+                rig.display()
+            );
             let opts = platform::hardware::remote::server::RigServerOptions {
                 max_message_bytes: file.remote_rig.max_message_bytes,
                 max_repeated_samples: file.remote_rig.max_repeated_samples,

@@ -4,10 +4,15 @@ independent simulator's physics: Basilisk's `spacecraft` hub with a `vscmgStateE
 VSCMGs (PyPI `bsk`, 2.12.1), fixed-step RK4 at the rig's period.
 
     basilisk_rig.py --listen 127.0.0.1:PORT [--rig assets/iacs.toml] [--flight assets/flight.toml]
-                    [--tilt-deg PHI THETA] [--gamma0-deg G] [--seed N] [--no-noise] [--once]
+                    [--hardware assets/hardware.toml] [--tilt-deg PHI THETA] [--gamma0-deg G]
+                    [--seed N] [--no-noise] [--once] [--port-file FILE] [--period-s P]
+
+    then: platform serve --rig-connect 127.0.0.1:PORT [--rig-timing lockstep|real_time]
+    or:   python3 scripts/rig/check_rig.py --connect 127.0.0.1:PORT [--faults]
 
 Python 3.11+ with numpy and bsk: scripts/independent-recordings.sh installs both into
-.tools/bsk-venv (run this script with .tools/bsk-venv/bin/python).
+.tools/bsk-venv (run this script with .tools/bsk-venv/bin/python). At start it checks Basilisk's
+angular momentum against the project's bookkeeping of the locked body (self-check on stderr).
 
 What it models (every number from the rig file, assets/iacs.toml, unless said):
 - Hub: [platform] inertia_kg_m2 is B_I, the platform without the cluster; the vscmgStateEffector
@@ -28,11 +33,12 @@ What it models (every number from the rig file, assets/iacs.toml, unless said):
   [gimbal_servo] max_rate_deg_s, feeds the first-order reference K/(tau s + 1) of Fig. 7
   (integrated exactly over the period); near the travel limit the outward rate is capped at
   limit_approach_gain_per_s x (limit - |gamma|). A gimbal motor torque makes gamma_dot follow that
-  reference: u_g = I_cg (r(t+dt) - gamma_dot(t)) / dt - d, d an estimate of the rest of the gimbal
-  equation (gyroscopic and hub-coupling torques) from the last period's response
-  (I_cg (gamma_dot(t) - gamma_dot(t-dt)) / dt - u_g(t-dt)). Deadbeat on the rate, with the slowly
-  varying disturbance cancelled: the gimbal rate is the first-order response to within the change
-  of the disturbance over one period. Clipped to [gimbal_servo] max_torque_nm.
+  reference: u_g = I_cg (r(t+dt) - gamma_dot(t)) / dt - G - d, G the gimbal equation's gyroscopic
+  torque (I_cs - I_ct) w_s w_t + I_ws Omega w_t at the period's start, d an estimate of the rest
+  (mostly the hub's coupling -I_cg g.w_dot) from the last period's response
+  (I_cg (gamma_dot(t) - gamma_dot(t-dt)) / dt - u_g(t-dt) - G(t-dt)). Deadbeat on the rate, the
+  slowly varying torques cancelled: the gimbal rate is the first-order response to within what
+  those torques change over one period (4e-4 deg/s with 1500 rpm wheels on a turning body). Clipped to [gimbal_servo] max_torque_nm.
   gimbal_lock: the same torque law with a position loop, rate reference -20/s x (gamma - hold),
   hold = the angle where the lock engaged (the relay's brake: clipped at 10x the motor's torque).
 - Thrusters: not modelled; every valve stays closed whatever the platform asks (an open valve is
@@ -51,7 +57,6 @@ numbers start at 0 for each platform, inputs.t_s is the rig's own time and goes 
 import argparse
 import json
 import math
-import os
 import select
 import socket
 import sys
@@ -92,9 +97,9 @@ def _vec(x):
 
 class RigFile:
     """What the rig needs from assets/iacs.toml (the rig's truth), assets/flight.toml (the
-    platform's calibration, inverted here) and assets/link.toml ([remote_rig], if present)."""
+    platform's calibration, inverted here) and assets/hardware.toml ([remote_rig], if present)."""
 
-    def __init__(self, rig_path, flight_path):
+    def __init__(self, rig_path, flight_path, hardware_path=None):
         with open(rig_path, "rb") as f:
             c = tomllib.load(f)
         with open(flight_path, "rb") as f:
@@ -196,10 +201,12 @@ class RigFile:
         self.cal = {k: (float(cal[k]["zero_v"]), float(cal[k]["scale_v_per_unit"]))
                     for k in ["sun_sensor_deg", "rate_gyro_deg_s", "magnetometer_gauss", "gimbal_angle_deg",
                               "gimbal_rate_deg_s", "tachometer_rpm", "supply_pressure_psi", "regulated_pressure_psi"]}
-        self.max_stale_periods = 5  # "a few periods"; [remote_rig] max_repeated_samples if link.toml has it
-        link = Path(flight_path).resolve().parent / "link.toml"
-        if link.exists():
-            with open(link, "rb") as f:
+        # Real time: safe outputs when none came for this many periods. The protocol names the
+        # platform's own remote_rig.max_repeated_samples ([remote_rig] of assets/hardware.toml);
+        # "a few periods" (5) when there is no such file.
+        self.max_stale_periods = 5
+        if hardware_path and Path(hardware_path).exists():
+            with open(hardware_path, "rb") as f:
                 rr = tomllib.load(f).get("remote_rig", {})
             if "max_repeated_samples" in rr:
                 self.max_stale_periods = int(rr["max_repeated_samples"])
@@ -382,6 +389,7 @@ class Actuators:
         self.hold = np.array(gamma_now, float)
         self.dist = np.zeros(4)  # estimate of the rest of each gimbal equation [N m]
         self.last_u_g = np.zeros(4)
+        self.last_gyro = np.zeros(4)
         self.last_gamma_dot = None
 
     def torques(self, out, st):
@@ -390,9 +398,20 @@ class Actuators:
         vmax = rig.dac_range
         u_s = np.zeros(4)
         u_g = np.zeros(4)
+        # The gimbal equation's known gyroscopic torque, (I_cs - I_ct) w_s w_t + I_ws Omega w_t, is fed
+        # forward; the rest (the hub's coupling, -I_cg g.w_dot, and what changes over a period) is
+        # estimated from the last period's response.
+        gyro = np.zeros(4)
+        for k in range(4):
+            s, t, _ = rig.axes(k, st["gamma"][k])
+            ws, wt = float(s @ st["omega"]), float(t @ st["omega"])
+            i_cs, i_ct = rig.i_g[k][0] + rig.i_ws[k], rig.i_g[k][1] + rig.i_wt[k]
+            gyro[k] = (i_cs - i_ct) * ws * wt + rig.i_ws[k] * st["Omega"][k] * wt
         if self.last_gamma_dot is not None:
             for k in range(4):
-                self.dist[k] = rig.i_cg(k) * (st["gamma_dot"][k] - self.last_gamma_dot[k]) / dt - self.last_u_g[k]
+                self.dist[k] = (rig.i_cg(k) * (st["gamma_dot"][k] - self.last_gamma_dot[k]) / dt - self.last_u_g[k]
+                                - self.last_gyro[k])
+        self.last_gyro = gyro
         for k in range(4):
             v = min(max(float(out["wheel_torque_v"][k]), -vmax), vmax)
             tq = min(max(v * rig.wheel_nm_per_v, -rig.max_wheel_torque), rig.max_wheel_torque)
@@ -423,7 +442,7 @@ class Actuators:
                 elif gamma < 0 and target < -room:
                     target = -room
                 limit = rig.gimbal_max_torque
-            u = rig.i_cg(k) * (target - gdot) / dt - self.dist[k]
+            u = rig.i_cg(k) * (target - gdot) / dt - gyro[k] - self.dist[k]
             u_g[k] = min(max(u, -limit), limit)
         self.last_u_g = u_g.copy()
         self.last_gamma_dot = np.array(st["gamma_dot"], float)
@@ -691,7 +710,9 @@ class Conn:
         return self.sock.fileno()
 
     def send(self, msg):
-        data = (json.dumps(msg, allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8")
+        self.send_bytes((json.dumps(msg, allow_nan=False, separators=(",", ":")) + "\n").encode("utf-8"))
+
+    def send_bytes(self, data):
         view = memoryview(data)
         deadline = time.monotonic() + 10.0
         while view:
@@ -782,7 +803,7 @@ class Closer:
 class Rig:
     def __init__(self, args):
         self.args = args
-        self.rig = RigFile(args.rig, args.flight)
+        self.rig = RigFile(args.rig, args.flight, args.hardware)
         if args.period_s is not None:  # for testing the platform's refusal only
             self.rig.dt = args.period_s
         self.plant = Plant(self.rig, tilt=args.tilt_deg, gamma0=args.gamma0_deg * DEG)
@@ -862,7 +883,8 @@ class Rig:
         lsock = socket.create_server((host, port), reuse_port=False)
         lsock.setblocking(False)
         log(f"listening on {host}:{lsock.getsockname()[1]} (period {self.rig.dt} s, "
-            f"noise {'off' if self.args.no_noise else 'Table 1, seed %d' % self.args.seed})")
+            f"noise {'off' if self.args.no_noise else 'Table 1, seed %d' % self.args.seed}, "
+            f"real time: safe after {self.rig.max_stale_periods} periods without outputs)")
         if self.args.port_file:
             Path(self.args.port_file).write_text(f"{lsock.getsockname()[1]}\n")
         while True:
@@ -922,6 +944,9 @@ class Rig:
                         platform_period = msg["period_s"]
                         log(f"hello from {msg['software']!r}: {msg['timing']}, period {platform_period} s")
                         conn.send(self.hello())
+                        # Sample 0 made now (nothing moves before start), so that it leaves the
+                        # moment start comes: in real time the platform's first tick is not far.
+                        first = (json.dumps(self.sample(0), allow_nan=False, separators=(",", ":")) + "\n").encode()
                         phase = "start"
                     elif t == "hello":
                         raise ProtocolError("a second hello")
@@ -940,7 +965,7 @@ class Rig:
                         timing = msg["timing"]
                         phase = "flying"
                         log(f"start: {timing}")
-                        conn.send(self.sample(0))
+                        conn.send_bytes(first)
                         next_deadline = time.monotonic() + self.rig.dt
                     elif t == "start":
                         raise ProtocolError("a second start")
@@ -970,15 +995,17 @@ class Rig:
                     timeout = max(0.0, next_deadline - time.monotonic())
                 r, _, _ = select.select([conn, lsock] + self.closer.fds(), [], [], timeout if timeout is not None else 1.0)
                 self.closer.service(r)
-                if lsock in r:
+                if conn in r:
+                    conn.pump()
+                elif lsock in r:
+                    # (after what this platform sent: a goodbye just before the next platform
+                    # connects ends this session first, and the next one is accepted, not busy)
                     try:
                         s2, p2 = lsock.accept()
                         log(f"second platform from {p2[0]}:{p2[1]}: busy")
                         self.closer.close(s2, f"busy: the rig flies another platform ({conn.peer[0]}:{conn.peer[1]})")
                     except BlockingIOError:
                         pass
-                if conn in r:
-                    conn.pump()
                 if phase == "flying" and timing == "real_time" and time.monotonic() >= next_deadline:
                     since_outputs += 1
                     if since_outputs > self.rig.max_stale_periods and self.outputs != safe_outputs():
@@ -1005,6 +1032,8 @@ def main():
     ap.add_argument("--rig", default=str(REPO / "assets" / "iacs.toml"), help="the rig file (default assets/iacs.toml)")
     ap.add_argument("--flight", default=str(REPO / "assets" / "flight.toml"),
                     help="the platform's configuration, for [calibration] (default assets/flight.toml)")
+    ap.add_argument("--hardware", default=str(REPO / "assets" / "hardware.toml"),
+                    help="the platform's hardware file, for [remote_rig] max_repeated_samples (default assets/hardware.toml)")
     ap.add_argument("--tilt-deg", nargs=2, type=float, default=[0.0, 0.0], metavar=("PHI", "THETA"),
                     help="initial roll and pitch [deg] (3-2-1, zero heading)")
     ap.add_argument("--gamma0-deg", type=float, default=0.0, help="initial gimbal angle of every unit [deg]")

@@ -42,7 +42,12 @@ impl SessionSink {
 #[derive(Debug, Clone, PartialEq)]
 enum Link {
     Up,
-    Down { why: String, retry_at_tick: u64 },
+    /// `reopen`: the rig is lost and must be opened again; else only the tick failed.
+    Down {
+        why: String,
+        retry_at_tick: u64,
+        reopen: bool,
+    },
 }
 
 /// The executive: the flight software, its hardware, and the session sink.
@@ -106,8 +111,18 @@ impl<H: Hardware> Executive<H> {
     /// not there does not stop a served platform: it starts lost and is tried again.
     pub fn start(&mut self) -> Result<(), HardwareError> {
         let r = self.hw.open().and_then(|()| self.hw.activate());
-        if let Err(e) = &r {
-            self.link = Link::Down { why: e.to_string(), retry_at_tick: self.reopen_every };
+        match &r {
+            Ok(()) => self.pending_events.push(Event {
+                t_s: 0.0,
+                kind: shared::mode::EventKind::Info,
+                message: format!("rig connected: {}", self.hw.describe()),
+            }),
+            Err(e) => {
+                let why = e.to_string();
+                let ev = self.fsw.rig_lost(0.0, &why);
+                self.pending_events.push(ev);
+                self.link = Link::Down { why, retry_at_tick: self.reopen_every, reopen: true };
+            }
         }
         r
     }
@@ -143,17 +158,31 @@ impl<H: Hardware> Executive<H> {
     /// lost, commands refused) and the rig is reopened every `reopen_interval`; when it answers,
     /// the platform flies it in Safe until the operator commands a mode.
     pub fn tick_supervised(&mut self, commands: &mut Vec<Incoming>, timing: LoopTiming) -> TickResult {
-        if let Link::Down { retry_at_tick, .. } = self.link
-            && self.ticks >= retry_at_tick
+        if let Link::Down { retry_at_tick, reopen, why } = &self.link
+            && self.ticks >= *retry_at_tick
         {
-            match self.hw.open().and_then(|()| self.hw.activate()) {
-                Ok(()) => {
-                    self.link = Link::Up;
-                    let e = self.fsw.rig_back(self.t_s, &self.hw.describe().to_string());
-                    self.pending_events.push(e);
-                }
-                Err(e) => {
-                    self.link = Link::Down { why: e.to_string(), retry_at_tick: self.ticks + self.reopen_every };
+            if !reopen {
+                // Only a tick failed: read again (the mode stays Safe).
+                self.link = Link::Up;
+            } else {
+                let before = why.clone();
+                match self.hw.open().and_then(|()| self.hw.activate()) {
+                    Ok(()) => {
+                        self.link = Link::Up;
+                        let e = self.fsw.rig_back(self.t_s, &self.hw.describe().to_string());
+                        self.pending_events.push(e);
+                    }
+                    Err(e) => {
+                        let why = e.to_string();
+                        if why != before {
+                            self.pending_events.push(Event {
+                                t_s: self.t_s,
+                                kind: shared::mode::EventKind::Info,
+                                message: format!("rig still lost: {why}"),
+                            });
+                        }
+                        self.link = Link::Down { why, retry_at_tick: self.ticks + self.reopen_every, reopen: true };
+                    }
                 }
             }
         }
@@ -199,11 +228,16 @@ impl<H: Hardware> Executive<H> {
             let ev = self.fsw.rig_lost(self.t_s, &why);
             self.pending_events.push(ev);
         }
-        self.link = Link::Down { why, retry_at_tick };
+        self.link = Link::Down { why, retry_at_tick, reopen: !e.is_retryable() };
     }
 
     /// The frame's rig health, the tick counted, the records sent.
-    fn finish(&mut self, io: Option<(&RawInputs, &RawOutputs)>, mut tel: Telemetry, truth: Option<TruthFrame>) -> Telemetry {
+    fn finish(
+        &mut self,
+        io: Option<(&RawInputs, &RawOutputs)>,
+        mut tel: Telemetry,
+        truth: Option<TruthFrame>,
+    ) -> Telemetry {
         tel.truth = truth;
         tel.rig = self.hw.health();
         tel.rig.state = if self.link == Link::Up { RigState::Connected } else { RigState::Lost };

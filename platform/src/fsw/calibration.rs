@@ -5,8 +5,8 @@
 
 use super::measurements::Measurements;
 use crate::config::{ConfigError, invalid};
-use crate::hardware::{RawInputs, RawOutputs};
 use crate::hardware::dmu::{DmuCodec, DmuWire, FrameGap, frame_gap};
+use crate::hardware::{RawInputs, RawOutputs};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use shared::rig::N_UNITS;

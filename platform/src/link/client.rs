@@ -67,7 +67,7 @@ impl Client {
             session_id: self.hub.session_id.clone(),
             role: self.role,
             client: self.name.clone(),
-            platform: self.hub.summary.clone(),
+            platform: self.hub.summary_now(),
             authority: self.hub.authority(),
             latest: self.hub.latest().map(|t| Box::new(*t)),
         }

@@ -52,6 +52,8 @@ struct State {
     clients: HashMap<u64, mpsc::Sender<ServerMessage>>,
     last_operator_contact: Instant,
     watchdog_fired: bool,
+    /// Why the rig is not flying, while it is not (from the loop's rig events).
+    rig_note: Option<String>,
 }
 
 impl State {
@@ -143,8 +145,19 @@ impl Hub {
                 clients: HashMap::new(),
                 last_operator_contact: Instant::now(),
                 watchdog_fired: false,
+                rig_note: None,
             }),
         }
+    }
+
+    /// The platform's summary for a hello now: the rig's description, and why it is not
+    /// flying while it is not (so a ground station that connects later is told too).
+    pub fn summary_now(&self) -> PlatformSummary {
+        let mut s = self.summary.clone();
+        if let Some(note) = &self.state().rig_note {
+            s.hardware = format!("{} ({note})", s.hardware);
+        }
+        s
     }
 
     fn state(&self) -> MutexGuard<'_, State> {
@@ -325,6 +338,13 @@ impl Hub {
             }
         }
         for e in r.events {
+            if let Some(i) = e.message.find("rig lost: ") {
+                self.state().rig_note = Some(e.message[i..].to_string());
+            } else if let Some(why) = e.message.strip_prefix("rig still lost: ") {
+                self.state().rig_note = Some(format!("rig lost: {why}"));
+            } else if e.message.starts_with("rig back") || e.message.starts_with("rig connected") {
+                self.state().rig_note = None;
+            }
             let _ = self.broadcast.send(ServerMessage::Event { event: e });
         }
     }

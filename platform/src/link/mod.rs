@@ -17,9 +17,9 @@ use crate::config::{self, ConfigError, check, invalid};
 use crate::executive::{Executive, SessionSink};
 use crate::fsw::config::FlightConfig;
 use crate::fsw::flight_software::FlightSoftware;
+use crate::hardware::Hardware;
 use crate::hardware::remote::{RemoteRig, RemoteRigConfig};
 use crate::hardware::simulated::{InitialState, SimulatedRig};
-use crate::hardware::Hardware;
 use crate::session::schema::Channels;
 use crate::session::{Recorder, RecorderConfig, RecorderThread, SessionInfo};
 use crate::sim::config::RigConfig;
@@ -207,10 +207,13 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let live = format!("{id}.mcap");
     let path = opts.sessions_dir.join(&live);
     let info = SessionInfo::new(id.clone())
-        .with_config("rig", &match &opts.rig {
-            RigSource::Sim { config, .. } => Some(config),
-            RigSource::Remote(_) => None,
-        })?
+        .with_config(
+            "rig",
+            &match &opts.rig {
+                RigSource::Sim { config, .. } => Some(config),
+                RigSource::Remote(_) => None,
+            },
+        )?
         .with_config("rig_connected", &described)?
         .with_config("flight", &opts.flight_source)?
         .with_config("kind", &"served")?

@@ -22,7 +22,11 @@ pub fn null_vector(m: &Matrix3x4<f64>) -> Vector4<f64> {
 }
 
 /// `A_s I_ws` at the gimbal angles `gamma`: the wheels' momentum per unit speed (columns).
-pub fn spin_momentum_matrix(units: &[UnitGeometry; N_UNITS], i_ws: &[f64; N_UNITS], gamma: &[f64; N_UNITS]) -> Matrix3x4<f64> {
+pub fn spin_momentum_matrix(
+    units: &[UnitGeometry; N_UNITS],
+    i_ws: &[f64; N_UNITS],
+    gamma: &[f64; N_UNITS],
+) -> Matrix3x4<f64> {
     let (mut mm, _) = actuator_axes(units, gamma);
     for k in 0..N_UNITS {
         mm.column_mut(k).scale_mut(i_ws[k]);

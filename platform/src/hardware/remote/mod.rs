@@ -44,7 +44,10 @@ impl RemoteRigConfig {
             return Err(invalid!("remote_rig.max_message_bytes must be 1024–16777216, got {}", self.max_message_bytes));
         }
         if self.max_repeated_samples > 1000 {
-            return Err(invalid!("remote_rig.max_repeated_samples must be at most 1000, got {}", self.max_repeated_samples));
+            return Err(invalid!(
+                "remote_rig.max_repeated_samples must be at most 1000, got {}",
+                self.max_repeated_samples
+            ));
         }
         Ok(())
     }
@@ -76,6 +79,8 @@ pub struct RemoteRig {
     next_tick: u64,
     last: Option<(RawInputs, Option<TruthFrame>)>,
     repeats_in_row: u32,
+    /// Real time: the sample `activate` waited for, for the first tick.
+    first: Option<RawInputs>,
     health: RigHealth,
     /// The rig's name from its last hello.
     name: Option<String>,
@@ -91,6 +96,7 @@ impl RemoteRig {
             next_tick: 0,
             last: None,
             repeats_in_row: 0,
+            first: None,
             health: RigHealth::default(),
             name: None,
         }
@@ -171,10 +177,9 @@ impl RemoteRig {
     fn read_lockstep(&mut self) -> Result<RawInputs, HardwareError> {
         let wait = Duration::from_secs_f64(self.cfg.lockstep_timeout_s);
         let Some(m) = self.recv(wait)? else {
-            return Err(self.fail(format!(
-                "no sample {} within {} s (lockstep)",
-                self.next_tick, self.cfg.lockstep_timeout_s
-            )));
+            return Err(
+                self.fail(format!("no sample {} within {} s (lockstep)", self.next_tick, self.cfg.lockstep_timeout_s))
+            );
         };
         let Some((tick, inputs, truth)) = self.take_sample(m)? else { unreachable!() };
         if tick != self.next_tick {
@@ -195,6 +200,7 @@ impl RemoteRig {
         }
         match newest {
             Some((tick, inputs, truth)) => {
+                self.first = None;
                 if self.repeats_in_row > 0 {
                     self.health.late_samples += 1;
                 }
@@ -204,6 +210,9 @@ impl RemoteRig {
                 Ok(inputs)
             }
             None => {
+                if let Some(first) = self.first.take() {
+                    return Ok(first);
+                }
                 self.repeats_in_row += 1;
                 self.health.repeated_samples += 1;
                 if self.repeats_in_row > self.cfg.max_repeated_samples {
@@ -219,7 +228,7 @@ impl RemoteRig {
                         inputs.t_s += self.period_s;
                         Ok(*inputs)
                     }
-                    None => Err(HardwareError::Retry(format!("{}: no sample yet", self.cfg.connect))),
+                    None => Err(self.fail("no sample yet".into())),
                 }
             }
         }
@@ -328,10 +337,24 @@ impl Hardware for RemoteRig {
         Ok(())
     }
 
-    /// Safe outputs first, then `start`: the rig's sample 0 follows.
+    /// Safe outputs first, then `start`: the rig's sample 0 follows (in real time it is waited
+    /// for here, so the first tick has a sample to use).
     fn activate(&mut self) -> Result<(), HardwareError> {
         self.send(&Message::Safe)?;
-        self.send(&Message::Start { timing: self.cfg.timing })
+        self.send(&Message::Start { timing: self.cfg.timing })?;
+        if self.cfg.timing == Timing::RealTime {
+            let wait = Duration::from_secs_f64(self.cfg.handshake_timeout_s);
+            let Some(m) = self.recv(wait)? else {
+                return Err(self.fail(format!("no first sample within {} s", self.cfg.handshake_timeout_s)));
+            };
+            if let Some((tick, inputs, truth)) = self.take_sample(m)? {
+                self.next_tick = tick;
+                // Kept as the last sample and handed to the first tick below if nothing newer.
+                self.last = Some((inputs, truth));
+                self.first = Some(inputs);
+            }
+        }
+        Ok(())
     }
 
     fn read(&mut self) -> Result<RawInputs, HardwareError> {

@@ -140,7 +140,8 @@ impl Message {
     pub fn to_line(&self) -> String {
         // Serialising these types cannot fail (no maps with non-string keys, no non-finite
         // floats that serde_json refuses: it writes them as null).
-        let mut s = serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"type\":\"goodbye\",\"reason\":\"{e}\"}}"));
+        let mut s =
+            serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"type\":\"goodbye\",\"reason\":\"{e}\"}}"));
         s.push('\n');
         s
     }

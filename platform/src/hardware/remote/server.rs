@@ -66,7 +66,13 @@ fn turn_away(extra: &Receiver<TcpStream>) {
 }
 
 /// One platform's session; returns why it ended. The rig's outputs are safe on return.
-fn fly(rig: &mut SimulatedRig, mut stream: TcpStream, extra: &Receiver<TcpStream>, name: &str, opts: &RigServerOptions) -> String {
+fn fly(
+    rig: &mut SimulatedRig,
+    mut stream: TcpStream,
+    extra: &Receiver<TcpStream>,
+    name: &str,
+    opts: &RigServerOptions,
+) -> String {
     let Ok(read_half) = stream.try_clone() else { return "socket error".into() };
     let (tx, rx) = std::sync::mpsc::sync_channel(1024);
     let max = opts.max_message_bytes;

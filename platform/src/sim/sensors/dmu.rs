@@ -18,7 +18,7 @@ use super::daq::round_i64;
 use super::errors::TriadErrors;
 use super::noise::raw_sigma_for_quantised;
 use crate::config::{ConfigError, check, invalid};
-use crate::hardware::dmu::{DmuCodec, DmuFrame, DmuWire, DMU_FRAME_LEN};
+use crate::hardware::dmu::{DMU_FRAME_LEN, DmuCodec, DmuFrame, DmuWire};
 use crate::sim::model::effects::Effects;
 use nalgebra::{Quaternion, Vector3};
 use serde::{Deserialize, Serialize};

@@ -29,9 +29,9 @@ pub mod sun_sensor;
 pub mod tachometer;
 
 use crate::config::{ConfigError, check};
+use crate::hardware::dmu::{DMU_FRAME_LEN, DmuFrame};
 use crate::sim::model::effects::Effects;
 use daq::{AdcSample, DaqConfig};
-use crate::hardware::dmu::{DMU_FRAME_LEN, DmuFrame};
 use dmu::{DMU_DRAWS, Dmu, DmuConfig};
 use gimbal_sensors::{GimbalPotentiometerConfig, GimbalRateConfig};
 use magnetometer::MagnetometerConfig;
