@@ -33,6 +33,21 @@ provision_test_packages() {
   apt_install_missing "${missing[@]}"
 }
 
+# Basilisk (PyPI `bsk`, the independent simulator) and numpy in .tools/bsk-venv, at the version
+# the independent scenario and the Basilisk rig were written against (assets/reference/ uses it
+# too). About 30 s with a warm pip cache; later runs only check it.
+BSK_VERSION=2.12.1
+provision_bsk() {
+  local venv="$PWD/.tools/bsk-venv"
+  if ! "$venv/bin/python" -c "import importlib.metadata as m, numpy, Basilisk; assert m.version('bsk') == '$BSK_VERSION'" 2>/dev/null; then
+    echo "== installing bsk $BSK_VERSION and numpy into $venv"
+    mkdir -p "$PWD/.tools"
+    python3 -m venv "$venv"
+    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "bsk==$BSK_VERSION" numpy
+  fi
+  export IACS_BSK_PYTHON="$venv/bin/python"
+}
+
 # What building the platform needs beyond Rust: a C compiler and make (zstd, and jemalloc, the
 # platform's allocator, are built from source by their crates' build scripts).
 provision_build_tools() {

@@ -13,10 +13,14 @@ phase "provisioning (apt packages, wasm tools)"
 provision_build_tools
 provision_test_packages
 provision_wasm_tools
+# Basilisk for the independent-physics tests and the Basilisk-as-rig test (platform/tests/basilisk_rig.rs).
+provision_bsk
 # The slow tests are `#[ignore = "slow"]` so that a plain `cargo test` stays quick; CI runs them
 # too, in the same one pass (so its time does not grow). Benchmarks are not tests (`platform bench`).
 # No module imports one that imports it back (README, "Layout").
 for src in shared/src platform/src ground/src; do python3 scripts/import-cycles.py "$src"; done
+# The rig boundary: the flight software and the executive never import the simulator.
+python3 scripts/boundary-check.py platform/src
 # The endurance tests (a two-minute soak of a real `platform serve`, a link benchmark) run in real
 # time and mostly wait: their binary runs beside the rest of the tests instead of after them
 # (cargo holds its build lock while it tests, so the binary is run directly).

@@ -22,6 +22,7 @@ pub mod executive;
 pub mod fsw;
 pub mod hardware;
 pub mod link;
+pub mod priority;
 pub mod session;
 pub mod shadow;
 pub mod sim;

@@ -3,9 +3,9 @@
 //! the sensors' behaviour at their limits, determinism and the DMU frame.
 
 use nalgebra::{Quaternion, Vector3};
+use platform::hardware::dmu::{DMU_FRAME_LEN, DmuCodec, DmuFrame, DmuFrameError, FrameGap, frame_gap};
 use platform::sim::model::effects::Effects;
 use platform::sim::sensors::daq::DaqConfig;
-use platform::sim::sensors::dmu::{DMU_FRAME_LEN, DmuCodec, DmuFrame, DmuFrameError};
 use platform::sim::sensors::{Readings, Sensors, SensorsConfig, Truth};
 use proptest::prelude::*;
 use shared::attitude::{Euler321, dcm_bi, quat_from_euler};
@@ -471,7 +471,7 @@ fn sun_sensor_has_no_signal_outside_its_field() {
 
 fn codec() -> DmuCodec {
     let (cfg, _) = load();
-    DmuCodec::new(&cfg.dmu, cfg.environment.gravity_m_s2)
+    DmuCodec::new(&cfg.dmu.wire(cfg.environment.gravity_m_s2))
 }
 
 fn sample_frame() -> DmuFrame {
@@ -482,7 +482,8 @@ fn sample_frame() -> DmuFrame {
         rate_rad_s: Vector3::new(0.01, -0.5, 2.0),
         accel_m_s2: Vector3::new(0.3, -1.0, -9.81),
         mag_t: Vector3::new(2.4e-5, -1.7e-6, 4.3e-5),
-        counter: 65535,
+        temperature_c: 25.0,
+        timer: 65535,
     }
 }
 
@@ -511,7 +512,7 @@ fn dmu_frame_round_trip_and_corruption() {
     let err = max_error_in_lsb(&c, &f, &back);
     println!("DMU frame round trip: worst error {err:.3} LSB; bytes {bytes:02x?}");
     assert!(err <= 0.5 + 1e-9);
-    assert_eq!(back.counter, f.counter);
+    assert_eq!(back.timer, f.timer);
     assert_eq!(c.encode(&back), bytes, "decoded frames re-encode to the same bytes");
 
     let mut bad = bytes;
@@ -533,7 +534,10 @@ fn dmu_frame_round_trip_and_corruption() {
     let r0 = s.sample(&moving(10));
     let r1 = s.sample(&moving(11));
     assert_eq!(c.decode(&r1.dmu_bytes).unwrap(), r1.dmu);
-    assert_eq!(r1.dmu.counter, r0.dmu.counter.wrapping_add(1));
+    // One period apart by the packet's timer word (it counts down, 0.79 µs a tick).
+    let period_ticks = (r1.t_s - r0.t_s) / c.timer_tick_s();
+    println!("timer {} -> {} ({period_ticks:.1} ticks a period)", r0.dmu.timer, r1.dmu.timer);
+    assert_eq!(frame_gap(r0.dmu.timer, r1.dmu.timer, period_ticks), FrameGap::Next { lost: 0 });
 }
 
 proptest! {
@@ -550,16 +554,16 @@ proptest! {
     fn dmu_frames_in_range_round_trip(
         roll in -1.5f64..1.5, pitch in -1.5f64..1.5, heading in -PI..PI,
         w in proptest::array::uniform3(-2.6f64..2.6), a in proptest::array::uniform3(-19.0f64..19.0),
-        m in proptest::array::uniform3(-1.2e-4f64..1.2e-4), counter in any::<u16>(),
+        m in proptest::array::uniform3(-1.2e-4f64..1.2e-4), timer in any::<u16>(),
     ) {
         let c = codec();
         let f = DmuFrame {
             roll_rad: roll, pitch_rad: pitch, heading_rad: heading,
-            rate_rad_s: Vector3::from(w), accel_m_s2: Vector3::from(a), mag_t: Vector3::from(m), counter,
+            rate_rad_s: Vector3::from(w), accel_m_s2: Vector3::from(a), mag_t: Vector3::from(m), temperature_c: 25.0, timer,
         };
         let back = c.decode(&c.encode(&f)).unwrap();
         prop_assert!(max_error_in_lsb(&c, &f, &back) <= 0.5 + 1e-9);
-        prop_assert_eq!(back.counter, counter);
+        prop_assert_eq!(back.timer, timer);
     }
 }
 

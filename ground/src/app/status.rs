@@ -77,7 +77,17 @@ impl GroundApp {
             ui.label(auth);
             ui.separator();
             // Always the live rig, also while replaying (the replay has its own header).
-            if let Some(t) = self.session.store().latest.as_ref() {
+            if let Some(t) = self.session.store().latest.as_ref()
+                && t.rig.state == shared::telemetry::RigState::Lost
+            {
+                // The frames go on, but their sensor values are the last ones the rig sent.
+                ui.label(
+                    RichText::new(" RIG LOST ").color(egui::Color32::WHITE).background_color(style::DANGER).strong(),
+                )
+                .on_hover_text("the platform has lost its rig: outputs safe, mode Safe; the values shown are not live");
+                ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
+                ui.label(format!("t {:.2} s", t.t_s));
+            } else if let Some(t) = self.session.store().latest.as_ref() {
                 ui.label(RichText::new("LIVE").color(style::OK).strong());
                 let r = ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
                 self.rects.push(("live_mode".to_string(), r.rect));
@@ -100,6 +110,10 @@ impl GroundApp {
                 ))
                 .color(style::DIM),
             );
+            if let Some(p) = self.session.store().platform.as_ref() {
+                ui.label(RichText::new(format!("rig {}", p.hardware)).color(style::DIM))
+                    .on_hover_text("the rig behind the platform's hardware boundary: sim, remote or hardware");
+            }
             ui.separator();
             self.interlock_badges(ui);
         });

@@ -5,7 +5,7 @@
 
 use crate::config::{self, ConfigError, invalid};
 use crate::hardware::simulated::InitialState;
-use crate::sim::config::RigConfig;
+use crate::hardware::simulated::SimulatedRigConfig as RigConfig;
 use serde::{Deserialize, Serialize};
 use shared::mode::Command;
 use std::path::{Path, PathBuf};

@@ -14,6 +14,10 @@ use shared::rig::N_UNITS;
 use shared::telemetry::{AttitudeEstimate, TruthFrame};
 use shared::units::DEG_TO_RAD;
 
+/// The simulated rig's truth (`assets/iacs.toml` format), as the driver's users name it: a
+/// batch experiment picks the simulated rig it flies through the driver, not the plant.
+pub type SimulatedRigConfig = RigConfig;
+
 /// Where the simulated rig starts.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

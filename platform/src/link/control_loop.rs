@@ -14,22 +14,30 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
 use std::time::{Duration, Instant};
 
-/// How the control loop's thread is scheduled (`platform serve --rt-priority N --pin-cpu K`):
-/// what a lab PC running the real rig would use so that a build or a browser on the same
-/// machine cannot delay a tick. Default: neither (an ordinary thread).
+/// How the control loop's thread is scheduled (`platform serve --rt-priority N --pin-cpu K`).
+/// By default the loop asks for SCHED_FIFO at [`DEFAULT_RT_PRIORITY`] and, where the system
+/// refuses it (no root, no CAP_SYS_NICE, no rtprio limit), runs as an ordinary thread and says
+/// what it would need; the platform's own background work runs below it either way
+/// ([`crate::priority`]). `--rt-priority 0` asks for an ordinary thread.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Realtime {
-    /// SCHED_FIFO priority, 1–99 (needs root or CAP_SYS_NICE / an rtprio limit).
+    /// SCHED_FIFO priority, 1–99, or 0 for an ordinary thread; `None`: the default.
     pub priority: Option<i32>,
     /// The one CPU the loop runs on.
     pub cpu: Option<usize>,
 }
 
+/// The loop's SCHED_FIFO priority when none is asked for: 50, the level of the kernel's
+/// threaded interrupt handlers, so the loop cannot starve the interrupts it depends on.
+pub const DEFAULT_RT_PRIORITY: i32 = 50;
+
 impl Realtime {
-    /// Applies the settings to the calling thread; the error says which and why.
-    pub fn apply(&self) -> Result<(), String> {
+    /// Applies the settings to the calling thread and says what it got; an explicit request
+    /// that cannot be met is an error that says which and why.
+    pub fn apply(&self) -> Result<String, String> {
         #[cfg(target_os = "linux")]
         {
+            let mut said = vec![];
             if let Some(cpu) = self.cpu {
                 let n = std::thread::available_parallelism().map_or(1, |n| n.get());
                 if cpu >= n {
@@ -45,27 +53,41 @@ impl Realtime {
                 if r != 0 {
                     return Err(format!("--pin-cpu {cpu}: {}", std::io::Error::last_os_error()));
                 }
+                said.push(format!("pinned to CPU {cpu}"));
             }
-            if let Some(p) = self.priority {
-                if !(1..=99).contains(&p) {
-                    return Err(format!("--rt-priority {p}: SCHED_FIFO priorities are 1–99"));
+            let (p, asked) = match self.priority {
+                Some(0) => {
+                    said.push("an ordinary thread (--rt-priority 0)".into());
+                    return Ok(said.join(", "));
                 }
-                let param = libc::sched_param { sched_priority: p };
-                // SAFETY: pthread_self is this thread; param lives across the call.
-                let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
-                if r != 0 {
-                    return Err(format!(
-                        "--rt-priority {p}: SCHED_FIFO refused ({}); run as root, or give the user CAP_SYS_NICE or an rtprio limit",
-                        std::io::Error::from_raw_os_error(r)
-                    ));
-                }
+                Some(p) => (p, true),
+                None => (DEFAULT_RT_PRIORITY, false),
+            };
+            if !(1..=99).contains(&p) {
+                return Err(format!("--rt-priority {p}: SCHED_FIFO priorities are 1–99 (0: an ordinary thread)"));
             }
-            Ok(())
+            let param = libc::sched_param { sched_priority: p };
+            // SAFETY: pthread_self is this thread; param lives across the call.
+            let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+            if r == 0 {
+                said.push(format!("SCHED_FIFO priority {p}"));
+            } else {
+                let why = std::io::Error::from_raw_os_error(r);
+                let need = "run as root, or give the binary CAP_SYS_NICE (setcap cap_sys_nice+ep PLATFORM) or the user an rtprio limit";
+                if asked {
+                    return Err(format!("--rt-priority {p}: SCHED_FIFO refused ({why}); {need}"));
+                }
+                said.push(format!(
+                    "an ordinary thread: SCHED_FIFO {p} refused ({why}); {need} for real-time priority; \
+                     the platform's background work runs below the loop (nice 5-19) either way"
+                ));
+            }
+            Ok(said.join(", "))
         }
         #[cfg(not(target_os = "linux"))]
         {
             match (self.priority, self.cpu) {
-                (None, None) => Ok(()),
+                (None | Some(0), None) => Ok("an ordinary thread".into()),
                 _ => Err("--rt-priority and --pin-cpu are implemented on Linux only".into()),
             }
         }

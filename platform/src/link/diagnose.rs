@@ -162,6 +162,9 @@ pub fn start(
     };
     job.say(DiagnosisState::Running, "reading the recording".into(), None);
     let spawned = std::thread::Builder::new().name(format!("diagnosis-{id}")).spawn(move || {
+        // Below the loop, and so are the pool threads it starts (a thread's nice value is
+        // inherited by the threads it creates).
+        crate::priority::below_the_loop(crate::priority::Background::Lowest);
         let r = job.run(&path, &model, &cancel);
         let (state, stage, result) = match r {
             Ok((result, corrected)) => {

@@ -306,16 +306,24 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         })
         .context("cannot start the control loop thread")?;
     match ready_rx.recv() {
-        Ok(Ok(())) => {
-            if realtime != control_loop::Realtime::default() {
-                println!("control loop: {realtime:?}");
-            }
-        }
+        Ok(Ok(said)) => println!("control loop: {said}"),
         Ok(Err(e)) => bail!("control loop scheduling: {e}"),
         Err(_) => bail!("the control loop thread ended before it started"),
     }
 
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    // This thread serves the link from here on: below the loop (the loop's thread was made
+    // before, at the priority it had). The link's threads below the loop; the diagnosis's pool threads at the lowest (rayon's
+    // global pool, built here so its threads are made at that priority whoever uses it first).
+    let _ = rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("background-{i}"))
+        .start_handler(|_| crate::priority::below_the_loop(crate::priority::Background::Lowest))
+        .build_global();
+    crate::priority::below_the_loop(crate::priority::Background::Link);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .on_thread_start(|| crate::priority::below_the_loop(crate::priority::Background::Link))
+        .enable_all()
+        .build()?;
     let state = AppState {
         hub: hub.clone(),
         downloads: Arc::new(tokio::sync::Semaphore::new(opts.link.max_concurrent_downloads)),

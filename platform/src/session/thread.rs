@@ -94,7 +94,10 @@ impl<M: Serialize + Send + 'static> RecorderThread<M> {
         let (tx, rx) = sync_channel(queue_capacity.max(1));
         let handle = std::thread::Builder::new()
             .name("session-recorder".into())
-            .spawn(move || run(recorder, rx))
+            .spawn(move || {
+                crate::priority::below_the_loop(crate::priority::Background::Recorder);
+                run(recorder, rx)
+            })
             .map_err(|e| SessionError::io(&path, "start the recorder thread", e))?;
         Ok(RecorderThread {
             sender: Some(RecordSender { tx, dropped: Arc::new(AtomicU64::new(0)) }),

@@ -30,6 +30,7 @@ pub fn spawn(
     out: ShadowOutputs,
 ) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new().name("shadow-model".into()).spawn(move || {
+        crate::priority::below_the_loop(crate::priority::Background::Lowest);
         let cpu0 = thread_cpu_s();
         let mut t0: Option<f64> = None;
         while let Ok(f) = frames.recv() {

@@ -340,7 +340,7 @@ impl Hardware for RemoteRig {
     /// Safe outputs first, then `start`: the rig's sample 0 follows (in real time it is waited
     /// for here, so the first tick has a sample to use).
     fn activate(&mut self) -> Result<(), HardwareError> {
-        self.send(&Message::Safe)?;
+        self.send(&Message::Safe {})?;
         self.send(&Message::Start { timing: self.cfg.timing })?;
         if self.cfg.timing == Timing::RealTime {
             let wait = Duration::from_secs_f64(self.cfg.handshake_timeout_s);
@@ -373,12 +373,12 @@ impl Hardware for RemoteRig {
         if self.conn.is_none() {
             return Ok(());
         }
-        self.send(&Message::Safe)
+        self.send(&Message::Safe {})
     }
 
     fn close(&mut self) {
         if self.conn.is_some() {
-            let _ = self.send(&Message::Safe);
+            let _ = self.send(&Message::Safe {});
             let _ = self.send(&Message::Goodbye { reason: "the platform is stopping".into() });
         }
         self.conn = None;

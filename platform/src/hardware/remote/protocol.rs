@@ -110,7 +110,8 @@ pub enum Message {
         tick: u64,
         outputs: RawOutputs,
     },
-    Safe,
+    /// A struct variant (with no fields) so that unknown fields are refused as elsewhere.
+    Safe {},
     Goodbye {
         reason: String,
     },
@@ -131,7 +132,7 @@ impl Message {
             Message::Start { .. } => "start",
             Message::Sample { .. } => "sample",
             Message::Outputs { .. } => "outputs",
-            Message::Safe => "safe",
+            Message::Safe {} => "safe",
             Message::Goodbye { .. } => "goodbye",
         }
     }

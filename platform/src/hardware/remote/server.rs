@@ -130,7 +130,7 @@ fn session(
     let timing = loop {
         match wait(hello_wait) {
             Ok(Some(Message::Start { timing })) => break timing,
-            Ok(Some(Message::Safe)) => outputs = RawOutputs::safe(),
+            Ok(Some(Message::Safe {})) => outputs = RawOutputs::safe(),
             Ok(Some(Message::Goodbye { reason })) => return format!("the platform said goodbye: {reason}"),
             Ok(Some(m)) => return format!("expected start, got {}", m.name()),
             Ok(None) => return "no start within 10 s".into(),
@@ -161,7 +161,7 @@ fn session(
                         return format!("outputs for tick {t} where tick {tick} was due (lockstep)");
                     }
                     // In lockstep the plant moves only on outputs: safe ones until then are no motion.
-                    Ok(Some(Message::Safe)) => {}
+                    Ok(Some(Message::Safe {})) => {}
                     Ok(Some(Message::Goodbye { reason })) => return format!("the platform said goodbye: {reason}"),
                     Ok(Some(m)) => return format!("unexpected {} while flying", m.name()),
                     Ok(None) => return "no outputs for an hour".into(),
@@ -177,7 +177,7 @@ fn session(
                             outputs = o;
                             got = true;
                         }
-                        Ok(Ok(Message::Safe)) => outputs = RawOutputs::safe(),
+                        Ok(Ok(Message::Safe {})) => outputs = RawOutputs::safe(),
                         Ok(Ok(Message::Goodbye { reason })) => return format!("the platform said goodbye: {reason}"),
                         Ok(Ok(m)) => return format!("unexpected {} while flying", m.name()),
                         Ok(Err(e)) => return e,

@@ -117,3 +117,15 @@ impl Cluster {
         Ok(())
     }
 }
+
+impl Cluster {
+    /// The units as the flight software's steering laws see them (its own nominal type).
+    pub fn geometry(&self) -> [crate::fsw::nominal::UnitGeometry; N_UNITS] {
+        self.units.map(|u| crate::fsw::nominal::UnitGeometry {
+            gimbal_axis: u.gimbal_axis,
+            spin_axis_0: u.spin_axis_0,
+            transverse_axis_0: u.transverse_axis_0,
+            wheel_spin: u.wheel_spin,
+        })
+    }
+}

@@ -4,7 +4,7 @@ use crate::sim::config::RigConfig;
 #[test]
 fn the_null_vector_is_a_unit_vector_the_momentum_matrix_sends_to_zero() {
     let rig = RigConfig::default_rig();
-    let units = *rig.cluster().units();
+    let units = rig.cluster().geometry();
     let i_ws = units.map(|u| u.wheel_spin);
     for gamma_deg in [-60.0f64, 0.0, 30.0, 90.0] {
         let m = spin_momentum_matrix(&units, &i_ws, &[gamma_deg.to_radians(); N_UNITS]);

@@ -92,7 +92,7 @@ fn bad_inputs_give_a_finite_torque() {
         Vector3::zeros()
     );
     let rig = RigConfig::default_rig();
-    let (a_s, _) = actuator_axes(rig.cluster().units(), &[FRAC_PI_2; N_UNITS]);
+    let (a_s, _) = actuator_axes(&rig.cluster().geometry(), &[FRAC_PI_2; N_UNITS]);
     let cmd = wheel_accel_command(&g, &rotation(Vector3::x(), 5.0), &w, &a_s, &[4.2e-3; 4], &[f64::NAN, 0.0, 0.0, 0.0]);
     println!("Eq. 14 with a NaN wheel speed: {cmd:?}");
     assert!(cmd.iter().all(|v| v.is_finite()) && cmd.iter().any(|v| *v != 0.0));
@@ -241,7 +241,7 @@ fn closed_loop_rigid_body_converges_from_10_and_20_deg() {
 fn eq14_reproduces_the_eq11_torque_through_eq13() {
     let g = gains();
     let rig = RigConfig::default_rig();
-    let units = *rig.cluster().units();
+    let units = rig.cluster().geometry();
     let i_ws = units.map(|u| u.wheel_spin);
     let (a_s, _) = actuator_axes(&units, &[FRAC_PI_2; N_UNITS]);
     let mut m = a_s;
@@ -274,7 +274,7 @@ fn eq14_closed_loop_on_the_rw_plant_levels_the_platform() {
     let g = gains();
     let rig = RigConfig::default_rig();
     let cluster = rig.cluster();
-    let units = *cluster.units();
+    let units = cluster.geometry();
     let i_ws = units.map(|u| u.wheel_spin);
     let gamma = [FRAC_PI_2; N_UNITS];
     let (a_s, _) = actuator_axes(&units, &gamma);

@@ -27,7 +27,8 @@ pub(crate) fn frame(e: &Euler321, counter: u16) -> DmuFrame {
         rate_rad_s: Vector3::zeros(),
         accel_m_s2: Vector3::zeros(),
         mag_t: Vector3::zeros(),
-        counter,
+        temperature_c: 25.0,
+        timer: counter,
     }
 }
 

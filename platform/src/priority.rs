@@ -1,0 +1,63 @@
+//! Thread priorities: the 200 Hz control loop comes first. A served platform's own background
+//! work — the diagnosis, the shadow model, the session recorder's compression, the link and
+//! file serving — runs below it by default, at a raised nice value that needs no privilege, so
+//! that pressing Diagnose or opening a browser on the lab PC cannot cost the loop a tick. The
+//! loop itself takes real-time priority (SCHED_FIFO) where it is allowed
+//! (`link::control_loop::Realtime`).
+
+/// How far below the loop a background thread runs: its nice value (0 normal … 19 lowest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Background {
+    /// Work whose queue must not overflow (the session recorder): a little below.
+    Recorder = 5,
+    /// The link's threads (WebSocket clients, session downloads).
+    Link = 10,
+    /// Work that may fall behind or drop (diagnosis, shadow model).
+    Lowest = 19,
+}
+
+/// Lowers the calling thread to `level`. Raising a nice value needs no privilege; on a system
+/// that refuses it anyway the thread runs on at its old priority (nothing else depends on it).
+pub fn below_the_loop(level: Background) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: gettid has no preconditions; setpriority(PRIO_PROCESS, tid, n) changes only the
+    // nice value of that one thread (Linux threads are scheduled entities of their own).
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, level as libc::c_int);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = level;
+}
+
+/// The calling thread's nice value (for tests and the start-up line).
+pub fn nice_now() -> i32 {
+    #[cfg(target_os = "linux")]
+    // SAFETY: as above; getpriority only reads.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::getpriority(libc::PRIO_PROCESS, tid)
+    }
+    #[cfg(not(target_os = "linux"))]
+    0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_background_thread_runs_below_and_others_are_untouched() {
+        let before = nice_now();
+        let lowered = std::thread::spawn(|| {
+            below_the_loop(Background::Lowest);
+            nice_now()
+        })
+        .join()
+        .expect("thread");
+        println!("nice: this thread {before}, a background thread {lowered}, this thread after {}", nice_now());
+        #[cfg(target_os = "linux")]
+        assert_eq!(lowered, 19.max(before));
+        assert_eq!(nice_now(), before);
+    }
+}
