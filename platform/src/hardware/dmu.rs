@@ -199,6 +199,11 @@ impl DmuCodec {
     }
 }
 
+/// The timer word of a packet (bytes 27–28, MSB first; no checks).
+pub fn dmu_timer(frame: &[u8; DMU_FRAME_LEN]) -> u16 {
+    u16::from_be_bytes([frame[TIMER_AT], frame[TIMER_AT + 1]])
+}
+
 /// The timer's ticks from packet `prev` to packet `next` (it counts down and wraps).
 pub fn timer_elapsed(prev: u16, next: u16) -> u16 {
     prev.wrapping_sub(next)

@@ -6,9 +6,10 @@
 //! ([`simulated::SimulatedRig`], the plant with every effect on at its own "true" parameters),
 //! a rig in another process ([`remote::RemoteRig`], `docs/rig-protocol.md`), replay
 //! ([`replay::ReplayRig`], a recorded session's raw inputs fed back). [`dmu`] is the DMU's wire
-//! format on the driver side.
+//! format on the driver side; [`dmu_serial`] reads it off a real serial port.
 
 pub mod dmu;
+pub mod dmu_serial;
 pub mod replay;
 pub mod simulated;
 
