@@ -97,7 +97,7 @@ impl CalibrationConfig {
 pub struct Calibration {
     cfg: CalibrationConfig,
     dmu: DmuCodec,
-    /// The control period in the DMU timer's ticks (a packet a tick).
+    /// The DMU's packet period in its timer's ticks.
     period_ticks: f64,
     last_timer: Option<u16>,
     pub dmu_counts: DmuCounts,
@@ -115,11 +115,13 @@ pub struct DmuCounts {
 }
 
 impl Calibration {
-    pub fn new(cfg: &CalibrationConfig, dmu: &DmuWire, period_s: f64) -> Calibration {
+    /// `_period_s`: the control period; the DMU's packets come every `dmu.packet_period_s`,
+    /// which may differ (a real unit in continuous mode: ~60 Hz).
+    pub fn new(cfg: &CalibrationConfig, dmu: &DmuWire, _period_s: f64) -> Calibration {
         let codec = DmuCodec::new(dmu);
         Calibration {
             cfg: cfg.clone(),
-            period_ticks: period_s / codec.timer_tick_s(),
+            period_ticks: dmu.packet_period_s / codec.timer_tick_s(),
             dmu: codec,
             last_timer: None,
             dmu_counts: DmuCounts::default(),

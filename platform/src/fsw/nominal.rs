@@ -105,6 +105,7 @@ struct SensorsView {
 struct DmuView {
     wire_full_scale_factor: f64,
     timer_tick_us: f64,
+    packet_period_s: f64,
     accelerometer: RangeG,
     rate_gyro: RangeDegS,
     magnetometer: RangeGauss,
@@ -183,10 +184,12 @@ impl NominalRig {
             mag_range_gauss: d.magnetometer.range_gauss,
             gravity_m_s2: v.platform.gravity_m_s2,
             timer_tick_us: d.timer_tick_us,
+            packet_period_s: d.packet_period_s,
         };
         check::all_positive(&[
             ("sensors.dmu.wire_full_scale_factor", dmu.wire_full_scale_factor),
             ("sensors.dmu.timer_tick_us", dmu.timer_tick_us),
+            ("sensors.dmu.packet_period_s", dmu.packet_period_s),
             ("sensors.dmu.rate_gyro.range_deg_s", dmu.rate_range_deg_s),
             ("sensors.dmu.accelerometer.range_g", dmu.accel_range_g),
             ("sensors.dmu.magnetometer.range_gauss", dmu.mag_range_gauss),

@@ -60,6 +60,8 @@ pub struct DmuWire {
     pub gravity_m_s2: f64,
     /// The timer word's tick [µs] (Table 4: 0.79).
     pub timer_tick_us: f64,
+    /// How often the unit sends a packet [s]: the lost-packet count's unit.
+    pub packet_period_s: f64,
 }
 
 /// One DMU packet in SI: what the on-board computer parses from the serial line.
@@ -322,6 +324,7 @@ mod tests {
             mag_range_gauss: 1.25,
             gravity_m_s2: 9.81,
             timer_tick_us: 0.79,
+            packet_period_s: 0.005,
         }
     }
 

@@ -23,16 +23,10 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// The rig file's `[sensors.dmu]` wire figures (assets/iacs.toml).
+/// The rig file's `[sensors.dmu]` wire figures (assets/iacs.toml, as the flight software reads
+/// them).
 pub fn wire() -> DmuWire {
-    DmuWire {
-        wire_full_scale_factor: 1.5,
-        rate_range_deg_s: 150.0,
-        accel_range_g: 2.0,
-        mag_range_gauss: 1.25,
-        gravity_m_s2: 9.81,
-        timer_tick_us: 0.79,
-    }
+    crate::fsw::nominal::NominalRig::default_nominal().dmu
 }
 
 /// Roll amplitude of the emulated motion [rad].

@@ -36,6 +36,8 @@ pub struct DmuConfig {
     pub wire_full_scale_factor: f64,
     /// The packet's timer word ticks this often [µs].
     pub timer_tick_us: f64,
+    /// The unit sends a packet this often [s] (this model: one per control period).
+    pub packet_period_s: f64,
     /// The unit's temperature sensor reads this (the lab's air) [°C].
     pub temperature_c: f64,
     pub accelerometer: DmuAccelerometerConfig,
@@ -154,6 +156,7 @@ impl DmuConfig {
         check::non_negative(&format!("{k}.heading_noise_1sigma_deg"), e.heading_noise_1sigma_deg)?;
         check::all_finite(&format!("{k}.bias_deg"), &e.bias_deg)?;
         check::positive(&format!("{KEY}.timer_tick_us"), self.timer_tick_us)?;
+        check::positive(&format!("{KEY}.packet_period_s"), self.packet_period_s)?;
         check::all_finite(&format!("{KEY}.temperature_c"), &[self.temperature_c])
     }
 
@@ -166,6 +169,7 @@ impl DmuConfig {
             mag_range_gauss: self.magnetometer.range_gauss,
             gravity_m_s2,
             timer_tick_us: self.timer_tick_us,
+            packet_period_s: self.packet_period_s,
         }
     }
 }
