@@ -158,7 +158,8 @@ impl NominalRig {
         for (k, u) in units.iter().enumerate() {
             let n = k + 1;
             for (name, a) in [("gimbal_axis", u.gimbal_axis), ("spin_axis_at_gamma0", u.spin_axis_0)] {
-                if !((a.norm() - 1.0).abs() < 1e-6) {
+                let off = (a.norm() - 1.0).abs();
+                if off.is_nan() || off >= 1e-6 {
                     return Err(invalid!("[[vscmg]] unit {n}: {name} must be a unit vector, |a| = {}", a.norm()));
                 }
             }

@@ -1,6 +1,7 @@
 use super::*;
 use crate::fsw::control::ControlConfig;
 use crate::fsw::control::steering::actuator_axes;
+use crate::fsw::nominal::UnitGeometry;
 use crate::sim::config::RigConfig;
 use crate::sim::model::eom::{Drive, RigidState};
 use crate::sim::model::integrator::{OdeState, rk4};
@@ -10,6 +11,16 @@ use rand_chacha::ChaCha8Rng;
 use shared::attitude::{Euler321, dcm_bi, quat_from_euler, quat_rate};
 use shared::units::{DEG_TO_RAD, RPM_TO_RAD_S};
 use std::f64::consts::FRAC_PI_2;
+
+/// The sim's units as the flight software's geometry (the steering laws take [`UnitGeometry`]).
+fn geometry(units: &[crate::sim::model::cluster::Unit; N_UNITS]) -> [UnitGeometry; N_UNITS] {
+    units.map(|u| UnitGeometry {
+        gimbal_axis: u.gimbal_axis,
+        spin_axis_0: u.spin_axis_0,
+        transverse_axis_0: u.transverse_axis_0,
+        wheel_spin: u.wheel_spin,
+    })
+}
 
 /// The paper's control period (200 Hz), the step of the RK4 loops below.
 const DT: f64 = 0.005;
@@ -92,7 +103,7 @@ fn bad_inputs_give_a_finite_torque() {
         Vector3::zeros()
     );
     let rig = RigConfig::default_rig();
-    let (a_s, _) = actuator_axes(rig.cluster().units(), &[FRAC_PI_2; N_UNITS]);
+    let (a_s, _) = actuator_axes(&geometry(rig.cluster().units()), &[FRAC_PI_2; N_UNITS]);
     let cmd = wheel_accel_command(&g, &rotation(Vector3::x(), 5.0), &w, &a_s, &[4.2e-3; 4], &[f64::NAN, 0.0, 0.0, 0.0]);
     println!("Eq. 14 with a NaN wheel speed: {cmd:?}");
     assert!(cmd.iter().all(|v| v.is_finite()) && cmd.iter().any(|v| *v != 0.0));
@@ -241,7 +252,7 @@ fn closed_loop_rigid_body_converges_from_10_and_20_deg() {
 fn eq14_reproduces_the_eq11_torque_through_eq13() {
     let g = gains();
     let rig = RigConfig::default_rig();
-    let units = *rig.cluster().units();
+    let units = geometry(rig.cluster().units());
     let i_ws = units.map(|u| u.wheel_spin);
     let (a_s, _) = actuator_axes(&units, &[FRAC_PI_2; N_UNITS]);
     let mut m = a_s;
@@ -274,7 +285,7 @@ fn eq14_closed_loop_on_the_rw_plant_levels_the_platform() {
     let g = gains();
     let rig = RigConfig::default_rig();
     let cluster = rig.cluster();
-    let units = *cluster.units();
+    let units = geometry(cluster.units());
     let i_ws = units.map(|u| u.wheel_spin);
     let gamma = [FRAC_PI_2; N_UNITS];
     let (a_s, _) = actuator_axes(&units, &gamma);

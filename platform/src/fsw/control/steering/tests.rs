@@ -11,8 +11,18 @@ fn cfg() -> SteeringConfig {
     ControlConfig::default_control().steering
 }
 
-fn units() -> [Unit; N_UNITS] {
-    *RigConfig::default_rig().cluster().units()
+fn units() -> [UnitGeometry; N_UNITS] {
+    geometry(RigConfig::default_rig().cluster().units())
+}
+
+/// The sim's units as the flight software's geometry (the steering laws take [`UnitGeometry`]).
+fn geometry(units: &[crate::sim::model::cluster::Unit; N_UNITS]) -> [UnitGeometry; N_UNITS] {
+    units.map(|u| UnitGeometry {
+        gimbal_axis: u.gimbal_axis,
+        spin_axis_0: u.spin_axis_0,
+        transverse_axis_0: u.transverse_axis_0,
+        wheel_spin: u.wheel_spin,
+    })
 }
 
 fn i_ws() -> [f64; N_UNITS] {
@@ -89,7 +99,7 @@ fn d_and_e_have_the_signs_of_the_plant_eq1() {
             ..Drive::default()
         };
         let acc = cluster.accelerations(&x, &drive);
-        let (a_s, a_t) = actuator_axes(cluster.units(), &x.gamma);
+        let (a_s, a_t) = actuator_axes(&geometry(cluster.units()), &x.gamma);
         let plant = cluster.inertia(&x.gamma) * acc.omega_dot;
         let model = delivered(&a_s, &a_t, &x.gamma_dot, &acc.wheel_accel, &x.wheel_speed);
         worst = worst.max((plant - model).norm() / plant.norm());
@@ -102,7 +112,7 @@ fn d_and_e_have_the_signs_of_the_plant_eq1() {
 fn rw_torques_deliver_the_demand_on_the_plant() {
     let cluster = RigConfig::default_rig().cluster();
     let gamma = [FRAC_PI_2; N_UNITS];
-    let (a_s, _) = actuator_axes(cluster.units(), &gamma);
+    let (a_s, _) = actuator_axes(&geometry(cluster.units()), &gamma);
     let tau = Vector3::new(0.05, -0.1, 0.08);
     let u = rw_wheel_torques(&tau, &a_s);
     let residual = (-(a_s * Vector4::from(u)) - tau).norm();
@@ -135,7 +145,7 @@ fn cmg_sr_inverse_delivers_the_demand_away_from_singularity() {
     let cluster = RigConfig::default_rig().cluster();
     let speed = [SPEED; N_UNITS];
     let gamma = [0.0, 0.2, -0.1, 0.3];
-    let (a_s, a_t) = actuator_axes(cluster.units(), &gamma);
+    let (a_s, a_t) = actuator_axes(&geometry(cluster.units()), &gamma);
     let tau = Vector3::new(0.1, -0.05, 0.08);
     let cmd = cmg_steering(&c, &tau, &a_t, &i_ws(), &speed);
     let got = delivered(&a_s, &a_t, &cmd.gamma_dot, &[0.0; 4], &speed);

@@ -19,7 +19,8 @@ pub(crate) fn measurements(t_s: f64, gyro: Vector3<f64>, dmu: Option<DmuFrame>) 
     }
 }
 
-pub(crate) fn frame(e: &Euler321, counter: u16) -> DmuFrame {
+/// `timer`: the DMU's free-running timer word (it stands for the packet's identity here).
+pub(crate) fn frame(e: &Euler321, timer: u16) -> DmuFrame {
     DmuFrame {
         roll_rad: e.phi,
         pitch_rad: e.theta,
@@ -27,7 +28,8 @@ pub(crate) fn frame(e: &Euler321, counter: u16) -> DmuFrame {
         rate_rad_s: Vector3::zeros(),
         accel_m_s2: Vector3::zeros(),
         mag_t: Vector3::zeros(),
-        counter,
+        temperature_c: 25.0,
+        timer,
     }
 }
 
