@@ -6,8 +6,10 @@
 //! ([`simulated::SimulatedRig`], the plant with every effect on at its own "true" parameters),
 //! a rig in another process ([`remote::RemoteRig`], `docs/rig-protocol.md`), replay
 //! ([`replay::ReplayRig`], a recorded session's raw inputs fed back). [`dmu`] is the DMU's wire
-//! format on the driver side.
+//! format on the driver side. [`comedi`] is the NI boards' driver through Linux Comedi (channel
+//! map, the boards' checks and per-tick instruction lists; libcomedi behind the `comedi` feature).
 
+pub mod comedi;
 pub mod dmu;
 pub mod replay;
 pub mod simulated;
