@@ -76,6 +76,15 @@ enum Command {
         /// assets/hardware.toml).
         #[arg(long)]
         hardware: Option<PathBuf>,
+        /// The real DMU on this serial port (the rest from assets/dmu_serial.toml); its packets
+        /// replace the simulated (or remote) rig's. `--rig none` flies no simulated rig under
+        /// the boards.
+        #[arg(long, value_name = "PORT")]
+        dmu_serial: Option<PathBuf>,
+        /// The NI boards through Comedi with this channel map (e.g. assets/comedi.toml; needs a
+        /// build with `--features comedi`): their inputs replace the rig's, the outputs drive them.
+        #[arg(long, value_name = "MAP")]
+        comedi: Option<PathBuf>,
         /// The reference model run beside the rig as its shadow (docs/shadow.md): a rig
         /// configuration (default: the nominal assets/iacs.toml, whatever `--rig` is).
         #[arg(long)]
@@ -265,6 +274,7 @@ fn rig_source(
         Ok(platform::link::RigSource::Sim { config, name: path.to_string() })
     };
     match (rig.as_deref(), connect) {
+        (Some("none"), None) => Ok(platform::link::RigSource::Boards { base: None, comedi: None, dmu: None }),
         (_, Some(addr)) => {
             remote.connect = addr;
             Ok(platform::link::RigSource::Remote(remote))
@@ -276,6 +286,41 @@ fn rig_source(
             RigChoiceKind::Remote => Ok(platform::link::RigSource::Remote(remote)),
         },
     }
+}
+
+/// The real boards named by `--dmu-serial` and `--comedi`, over the rig chosen (`--rig none`:
+/// over nothing).
+fn with_boards(
+    rig: platform::link::RigSource,
+    dmu_serial: Option<PathBuf>,
+    comedi: Option<PathBuf>,
+) -> Result<platform::link::RigSource> {
+    use platform::link::RigSource;
+    if dmu_serial.is_none() && comedi.is_none() {
+        if matches!(rig, RigSource::Boards { .. }) {
+            bail!("--rig none flies no simulated rig: give the boards (--dmu-serial PORT, --comedi MAP)");
+        }
+        return Ok(rig);
+    }
+    let dmu = match dmu_serial {
+        Some(port) => {
+            let mut c = platform::hardware::dmu_serial::SerialDmuConfig::parse(
+                platform::hardware::dmu_serial::SerialDmuConfig::DEFAULT_TOML,
+            )?;
+            c.port = port;
+            Some(c)
+        }
+        None => None,
+    };
+    let comedi = match comedi {
+        Some(p) => Some((platform::hardware::comedi::channel_map::ChannelMap::load(&p)?, p.display().to_string())),
+        None => None,
+    };
+    let base = match rig {
+        RigSource::Boards { base, .. } => base,
+        other => Some(Box::new(other)),
+    };
+    Ok(RigSource::Boards { base, comedi, dmu })
 }
 
 /// `platform serve`'s scheduling flags, for the benchmarks that start one.
@@ -366,6 +411,8 @@ fn run(cli: Cli) -> Result<()> {
             rig_connect,
             rig_timing,
             hardware,
+            dmu_serial,
+            comedi,
             model,
             no_shadow,
             shadow_config,
@@ -382,7 +429,7 @@ fn run(cli: Cli) -> Result<()> {
             rt_priority,
             pin_cpu,
         } => {
-            let rig = rig_source(rig_flag, rig_connect, rig_timing, hardware.as_deref())?;
+            let rig = with_boards(rig_source(rig_flag, rig_connect, rig_timing, hardware.as_deref())?, dmu_serial, comedi)?;
             let flight_path = flight;
             let flight = match &flight_path {
                 Some(p) => platform::fsw::config::FlightConfig::load(p)?,

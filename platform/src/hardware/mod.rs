@@ -10,6 +10,7 @@
 //! NI boards' driver through Linux Comedi (channel map, the boards' checks and per-tick
 //! instruction lists; libcomedi behind the `comedi` feature).
 
+pub mod boards;
 pub mod comedi;
 pub mod dmu;
 pub mod dmu_serial;

@@ -122,9 +122,34 @@ pub enum RigSource {
     Sim { config: RigConfig, name: String },
     /// A rig in another process (docs/rig-protocol.md).
     Remote(RemoteRigConfig),
+    /// Real boards (docs/hardware.md), over the simulated or a remote rig or over nothing.
+    Boards {
+        base: Option<Box<RigSource>>,
+        /// The NI boards' channel map and its file.
+        comedi: Option<(crate::hardware::comedi::channel_map::ChannelMap, String)>,
+        dmu: Option<crate::hardware::dmu_serial::SerialDmuConfig>,
+    },
 }
 
 impl RigSource {
+    /// The simulated rig's truth configuration, where one flies (the session records it).
+    pub fn simulated(&self) -> Option<&RigConfig> {
+        match self {
+            RigSource::Sim { config, .. } => Some(config),
+            RigSource::Remote(_) => None,
+            RigSource::Boards { base, .. } => base.as_ref().and_then(|b| b.simulated()),
+        }
+    }
+
+    /// How often a lost rig is reopened [s].
+    pub fn reopen_interval_s(&self) -> f64 {
+        match self {
+            RigSource::Remote(c) => c.reconnect_interval_s,
+            RigSource::Boards { base: Some(b), .. } => b.reopen_interval_s(),
+            RigSource::Sim { .. } | RigSource::Boards { .. } => 1.0,
+        }
+    }
+
     /// The rig behind the boundary, not yet opened; `initial` and `seed` are the simulated
     /// rig's.
     pub fn hardware(&self, initial: &InitialState, seed: u64, period_s: f64) -> Result<Box<dyn Hardware + Send>> {
@@ -133,6 +158,22 @@ impl RigSource {
                 SimulatedRig::new(config, initial, seed).map_err(|e| anyhow!("rig {name}: {e}"))?.named(name.clone()),
             ),
             RigSource::Remote(cfg) => Box::new(RemoteRig::new(cfg.clone(), period_s)),
+            RigSource::Boards { base, comedi, dmu } => {
+                let base = match base {
+                    Some(b) => Some(b.hardware(initial, seed, period_s)?),
+                    None => None,
+                };
+                Box::new(
+                    crate::hardware::boards::BoardRig::new(
+                        base,
+                        comedi.clone(),
+                        crate::hardware::boards::open_real_daq,
+                        dmu.clone(),
+                        period_s,
+                    )
+                    .map_err(|e| anyhow!("{e}"))?,
+                )
+            }
         })
     }
 }
@@ -207,13 +248,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let live = format!("{id}.mcap");
     let path = opts.sessions_dir.join(&live);
     let info = SessionInfo::new(id.clone())
-        .with_config(
-            "rig",
-            &match &opts.rig {
-                RigSource::Sim { config, .. } => Some(config),
-                RigSource::Remote(_) => None,
-            },
-        )?
+        .with_config("rig", &opts.rig.simulated())?
         .with_config("rig_connected", &described)?
         .with_config("flight", &opts.flight_source)?
         .with_config("kind", &"served")?
@@ -225,10 +260,7 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
     let sender = recorder.sender().ok_or_else(|| anyhow!("recorder thread has no sender"))?;
     let shadow_recorder = (sender.clone(), channels.shadow, channels.shadow_models);
     let sink = SessionSink { sender, channels, blocking: false, derived_every: rc.derived_every_ticks };
-    let reopen_s = match &opts.rig {
-        RigSource::Remote(c) => c.reconnect_interval_s,
-        RigSource::Sim { .. } => 1.0,
-    };
+    let reopen_s = opts.rig.reopen_interval_s();
     let ex = Executive::new(rig, fsw, Some(sink)).with_reopen_interval(reopen_s);
 
     let (tel_tx, _) = tokio::sync::broadcast::channel(256);
