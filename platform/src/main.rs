@@ -237,6 +237,14 @@ enum Command {
         /// Serve without the shadow model (--link, --soak), to compare the loop's timing.
         #[arg(long)]
         no_shadow: bool,
+        /// Run diagnoses beside the loop all through the link benchmark (--link), as an
+        /// operator pressing Diagnose does.
+        #[arg(long, requires = "link")]
+        diagnose: bool,
+        /// Instead: the rig protocol over a real socket to a `platform rig` process: lockstep
+        /// round trips and ticks per second, then real time at 200 Hz (SECONDS each).
+        #[arg(long, group = "which")]
+        rig: bool,
     },
 }
 
@@ -556,15 +564,17 @@ fn run(cli: Cli) -> Result<()> {
                 serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
             })
         }
-        Command::Bench { link: true, config, seconds, viewers, rate, rt_priority, pin_cpu, no_shadow, .. } => {
+        Command::Bench { link: true, config, seconds, viewers, rate, rt_priority, pin_cpu, no_shadow, diagnose, .. } => {
             platform::bench::link::run(&platform::bench::link::LinkBench {
                 config,
                 viewers,
                 rate_hz: rate,
                 seconds,
                 serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
+                diagnose,
             })
         }
+        Command::Bench { rig: true, config, seconds, .. } => platform::bench::rig::run(&config, seconds),
         Command::Bench { closed_loop: true, config, seconds, .. } => {
             platform::bench::closed_loop::run_only(&config, seconds)
         }

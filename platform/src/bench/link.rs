@@ -26,6 +26,9 @@ pub struct LinkBench {
     pub seconds: f64,
     /// Passed to `platform serve` (`--rt-priority`, `--pin-cpu`).
     pub serve_args: Vec<String>,
+    /// Run diagnoses one after another beside the loop all through the measurement, as an
+    /// operator pressing Diagnose does (the live rig's last 50 s each).
+    pub diagnose: bool,
 }
 
 /// Settling time before measuring [s]: connections made, subscriptions in force.
@@ -92,7 +95,13 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
             Ok(t)
         }));
     }
-    std::thread::sleep(Duration::from_secs_f64(SETTLE_S));
+    let diagnoses = b.diagnose.then(|| {
+        let (done, port, token) = (done.clone(), served.port, served.token.clone());
+        std::thread::spawn(move || diagnose_all_along(port, &token, &done))
+    });
+    // A live diagnosis needs the shortest span recorded first.
+    let settle = if b.diagnose { shared::protocol::MIN_DIAGNOSE_S + 5.0 } else { SETTLE_S };
+    std::thread::sleep(Duration::from_secs_f64(settle));
     let (cpu0, self0, t0) = (served.cpu_s(), cpu_s_of("/proc/self/stat"), Instant::now());
     let wall0 = unix_ns();
     measuring.store(true, Ordering::Relaxed);
@@ -107,6 +116,10 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
     for t in threads {
         tallies.push(t.join().map_err(|_| anyhow::anyhow!("a viewer thread panicked"))??);
     }
+    let diagnosed = match diagnoses {
+        Some(h) => Some(h.join().map_err(|_| anyhow::anyhow!("the diagnosing client panicked"))??),
+        None => None,
+    };
     let sessions = served.sessions.clone();
     served.stop(Duration::from_secs(20))?;
     let session = mcaps(&sessions).into_iter().next().context("`platform serve` recorded no session")?;
@@ -126,6 +139,9 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
         b.viewers, b.rate_hz, b.seconds
     );
     println!("  frames received {frames} of ~{expected:.0} expected; seq gaps {gaps}, reported dropped {dropped}");
+    if let Some((started, finished)) = diagnosed {
+        println!("  beside the loop: {started} diagnoses started, {finished} finished (the live rig's last 50 s each)");
+    }
     let (p50, p99, max) = (quantile(&mut lat, 0.5), quantile(&mut lat, 0.99), quantile(&mut lat, 1.0));
     println!(
         "  latency loop->client: p50 {:.0} us, p99 {:.0} us, max {:.0} us (target p99 <= 2000 us: {})",
@@ -156,6 +172,44 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
 }
 
 /// The loop's own figures over the measured window, from every tick in the session.
+/// Starts a diagnosis, waits for its end, starts the next, until `done`; (started, finished).
+fn diagnose_all_along(port: u16, token: &str, done: &AtomicBool) -> Result<(u64, u64)> {
+    use shared::protocol::{DiagnoseSpan, DiagnosisState};
+    let mut c = Client::connect(port, Duration::from_millis(100))?;
+    c.send(&ClientMessage::Authenticate { token: token.to_string() })?;
+    c.until(Duration::from_secs(10), |m| {
+        matches!(m, ServerMessage::Hello { role: shared::protocol::Role::Operator, .. }).then_some(())
+    })
+    .context("operator hello")?;
+    let (mut started, mut finished) = (0, 0);
+    // Wait until the session holds the shortest span.
+    let ready = Instant::now() + Duration::from_secs_f64(shared::protocol::MIN_DIAGNOSE_S + 2.0);
+    while Instant::now() < ready && !done.load(Ordering::Relaxed) {
+        let _ = c.recv()?;
+    }
+    while !done.load(Ordering::Relaxed) {
+        let span = DiagnoseSpan::Live { last_s: shared::protocol::MIN_DIAGNOSE_S };
+        c.send(&ClientMessage::Diagnose { span, split: Default::default() })?;
+        started += 1;
+        while !done.load(Ordering::Relaxed) {
+            match c.recv()? {
+                Some(ServerMessage::Diagnosis { status }) if status.state != DiagnosisState::Running => {
+                    finished += 1;
+                    break;
+                }
+                Some(ServerMessage::Error { .. }) => {
+                    // Refused (one at a time): try again shortly.
+                    std::thread::sleep(Duration::from_millis(200));
+                    break;
+                }
+                _ => {}
+            }
+        }
+    }
+    c.close();
+    Ok((started, finished))
+}
+
 struct LoopStats {
     jitter_us: Vec<f64>,
     tick_us: Vec<f64>,

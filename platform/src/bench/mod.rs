@@ -24,6 +24,7 @@ pub mod link;
 pub mod plant;
 pub mod recorder;
 pub mod replay;
+pub mod rig;
 pub mod served;
 pub mod session;
 pub mod soak;
