@@ -54,6 +54,8 @@ provision_build_tools() {
   local missing=()
   command -v cc >/dev/null 2>&1 || missing+=(gcc)
   command -v make >/dev/null 2>&1 || missing+=(make)
+  # libcomedi for the NI boards' driver behind the `comedi` feature (docs/hardware.md).
+  [ -e /usr/include/comedilib.h ] || missing+=(libcomedi-dev)
   apt_install_missing "${missing[@]}"
 }
 

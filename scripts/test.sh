@@ -42,6 +42,10 @@ CARGO_TARGET_DIR=target/web-build ./scripts/build-web.sh > target/build-web.log 
 web_pid=$!
 phase "tests (the endurance tests and the web bundle beside them)"
 cargo test --workspace -- --include-ignored --skip a_two_minute_soak --skip the_link_benchmark_measures
+# The NI boards' driver linked against libcomedi (the `comedi` feature; no boards here: the
+# channel-map layer runs on its fake device, and libcomedi itself is called on a missing device).
+phase "the comedi feature"
+cargo test -p platform --lib --features comedi hardware::
 endurance_rc=0
 wait "$endurance_pid" || endurance_rc=$?
 phase "endurance tests (run beside the others)"

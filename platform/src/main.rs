@@ -20,6 +20,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once from the command line: the size of its largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run the rigid-body + VSCMG dynamics alone (Eq. 1–2) from a scenario in the reference JSON
@@ -437,7 +439,8 @@ fn run(cli: Cli) -> Result<()> {
             rt_priority,
             pin_cpu,
         } => {
-            let rig = with_boards(rig_source(rig_flag, rig_connect, rig_timing, hardware.as_deref())?, dmu_serial, comedi)?;
+            let rig =
+                with_boards(rig_source(rig_flag, rig_connect, rig_timing, hardware.as_deref())?, dmu_serial, comedi)?;
             let flight_path = flight;
             let flight = match &flight_path {
                 Some(p) => platform::fsw::config::FlightConfig::load(p)?,
@@ -564,16 +567,25 @@ fn run(cli: Cli) -> Result<()> {
                 serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
             })
         }
-        Command::Bench { link: true, config, seconds, viewers, rate, rt_priority, pin_cpu, no_shadow, diagnose, .. } => {
-            platform::bench::link::run(&platform::bench::link::LinkBench {
-                config,
-                viewers,
-                rate_hz: rate,
-                seconds,
-                serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
-                diagnose,
-            })
-        }
+        Command::Bench {
+            link: true,
+            config,
+            seconds,
+            viewers,
+            rate,
+            rt_priority,
+            pin_cpu,
+            no_shadow,
+            diagnose,
+            ..
+        } => platform::bench::link::run(&platform::bench::link::LinkBench {
+            config,
+            viewers,
+            rate_hz: rate,
+            seconds,
+            serve_args: serve_args(rt_priority, pin_cpu, no_shadow),
+            diagnose,
+        }),
         Command::Bench { rig: true, config, seconds, .. } => platform::bench::rig::run(&config, seconds),
         Command::Bench { closed_loop: true, config, seconds, .. } => {
             platform::bench::closed_loop::run_only(&config, seconds)

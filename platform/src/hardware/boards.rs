@@ -74,7 +74,17 @@ impl<D: DaqDevice> BoardRig<D> {
                 "without a simulated rig underneath, the DMU must come from its serial port".into(),
             ));
         }
-        Ok(BoardRig { base, daq_map: daq, daq_open, daq: None, dmu_cfg: dmu, dmu: None, period_s, started: None, ticks: 0 })
+        Ok(BoardRig {
+            base,
+            daq_map: daq,
+            daq_open,
+            daq: None,
+            dmu_cfg: dmu,
+            dmu: None,
+            period_s,
+            started: None,
+            ticks: 0,
+        })
     }
 }
 
@@ -217,8 +227,8 @@ mod tests {
     #[test]
     fn the_simulated_rig_with_the_ni_boards_reads_the_boards_and_drives_both() {
         let map = ChannelMap::default_map().expect("map");
-        let mut rig = BoardRig::new(Some(sim()), Some((map, "assets/comedi.toml".into())), fake_open, None, 0.005)
-            .expect("rig");
+        let mut rig =
+            BoardRig::new(Some(sim()), Some((map, "assets/comedi.toml".into())), fake_open, None, 0.005).expect("rig");
         rig.open().expect("open");
         rig.activate().expect("activate");
         let raw = rig.read().expect("read");

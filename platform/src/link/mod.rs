@@ -116,7 +116,8 @@ impl LinkConfig {
     }
 }
 
-/// The rig `platform serve` flies.
+/// The rig `platform serve` flies (built once at start: its size does not matter).
+#[allow(clippy::large_enum_variant)]
 pub enum RigSource {
     /// The simulation in this process, with its truth `config` (from the file `name`).
     Sim { config: RigConfig, name: String },

@@ -124,6 +124,8 @@ fn telemetry() -> Telemetry {
             overridden: [false, true, false, false],
             sun_present: true,
             dmu_bad_frames: 3,
+            dmu_stale_frames: 2,
+            dmu_lost_frames: 1,
             singularity_measure: 0.87,
         },
         timing: LoopTiming { tick_s: 2.9e-6, jitter_s: 1.0e-4, overruns: 0, wall_unix_ns: 0 },
@@ -146,6 +148,7 @@ fn telemetry() -> Telemetry {
         },
         gains: GainSet { gp: [6.3, 6.3, 7.2], gr: [5.0, 5.0, 8.0], gamma: 5.0 },
         gains_fixed: false,
+        rig: shared_rig(),
     }
 }
 
@@ -852,6 +855,18 @@ fn the_fuzz_corpus_replays_clean() {
     }
     println!("fuzz corpus and seeds: {checked} inputs, every one refused with a reason or round-tripped");
     assert!(checked > 26, "the corpus is in the repository (fuzz/corpus/decode_client), not only the seeds");
+}
+
+fn shared_rig() -> crate::telemetry::RigHealth {
+    crate::telemetry::RigHealth {
+        state: crate::telemetry::RigState::Lost,
+        times_lost: 1,
+        late_samples: 4,
+        repeated_samples: 5,
+        dmu_resyncs: 6,
+        dmu_bad_checksums: 7,
+        dmu_reopens: 1,
+    }
 }
 
 /// The schemas documented for client authors, by file name in `docs/schemas/`.

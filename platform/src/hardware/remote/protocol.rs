@@ -92,7 +92,9 @@ pub struct RigHello {
     pub truth: bool,
 }
 
-/// One message either way.
+/// One message either way. (A sample is the largest; each is built once a tick and moved once,
+/// so boxing it would only add an allocation a tick.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Message {
@@ -160,6 +162,29 @@ pub fn decode(line: &[u8], max_bytes: usize) -> Result<Message, String> {
     })
 }
 
+/// The decoder's property, for the fuzz target (`fuzz/fuzz_targets/decode_rig.rs`) and its
+/// corpus replay: it never panics; a refusal is a short reason; a message it takes re-encodes to
+/// one line that decodes to the same message.
+pub fn check_decode_property(line: &[u8]) -> Result<(), String> {
+    const MAX: usize = 65536;
+    match decode(line, MAX) {
+        Ok(m) => {
+            let again = m.to_line();
+            let back = decode(again.trim_end().as_bytes(), MAX)
+                .map_err(|e| format!("a decoded {} does not decode again: {e}", m.name()))?;
+            if back != m {
+                return Err(format!("a decoded {} changed on re-encoding", m.name()));
+            }
+            if again.trim_end().contains('\n') {
+                return Err(format!("a {} re-encodes to more than one line", m.name()));
+            }
+            Ok(())
+        }
+        Err(why) if why.is_empty() || why.len() > 400 => Err(format!("a refusal of {} chars", why.len())),
+        Err(_) => Ok(()),
+    }
+}
+
 /// Why a rig's `hello` does not fit this platform; `None` when it does.
 pub fn mismatch(hello: &RigHello, period_s: f64, timing: Timing) -> Option<String> {
     if hello.protocol != PROTOCOL_VERSION {
@@ -171,7 +196,7 @@ pub fn mismatch(hello: &RigHello, period_s: f64, timing: Timing) -> Option<Strin
     if hello.role != Role::Rig {
         return Some("the peer's hello says it is not a rig (role must be \"rig\")".into());
     }
-    if !((hello.period_s - period_s).abs() <= 1e-9) {
+    if hello.period_s.is_nan() || (hello.period_s - period_s).abs() > 1e-9 {
         return Some(format!("period mismatch: the platform runs at {period_s} s, the rig at {} s", hello.period_s));
     }
     if !hello.timing.contains(&timing) {
@@ -247,6 +272,52 @@ mod tests {
             n += 1;
         }
         assert!(n >= 7, "{n} examples");
+    }
+
+    fn fuzz_inputs() -> Vec<(std::path::PathBuf, Vec<u8>)> {
+        let fuzz = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz");
+        let mut out = vec![];
+        for dir in ["seeds/decode_rig", "corpus/decode_rig"] {
+            let Ok(entries) = std::fs::read_dir(fuzz.join(dir)) else { continue };
+            for e in entries.flatten() {
+                let bytes = std::fs::read(e.path()).unwrap_or_else(|err| panic!("{}: {err}", e.path().display()));
+                out.push((e.path(), bytes));
+            }
+        }
+        out
+    }
+
+    /// The fuzz seeds and corpus (`fuzz/seeds/decode_rig`, `fuzz/corpus/decode_rig`): every
+    /// input refused with a short reason or round-tripped.
+    #[test]
+    fn the_fuzz_corpus_replays_clean() {
+        let inputs = fuzz_inputs();
+        let mut taken = 0;
+        for (path, bytes) in &inputs {
+            if let Err(why) = check_decode_property(bytes) {
+                panic!("{}: {why}", path.display());
+            }
+            taken += usize::from(decode(bytes, 65536).is_ok());
+        }
+        println!("rig protocol fuzz inputs: {} ({taken} taken, the rest refused with a reason)", inputs.len());
+        assert!(inputs.len() >= 30, "the seeds are in the repository");
+        assert!(taken >= 7, "the document's examples are taken");
+    }
+
+    proptest::proptest! {
+        /// Mutations of the seeds (a byte changed, inserted or cut) never panic the decoder.
+        #[test]
+        fn mutated_messages_are_refused_or_round_trip(pick in 0usize..1000, at in 0usize..4096, byte in proptest::prelude::any::<u8>(), how in 0u8..3) {
+            let inputs = fuzz_inputs();
+            let mut b = inputs[pick % inputs.len()].1.clone();
+            let i = if b.is_empty() { 0 } else { at % b.len() };
+            match how {
+                0 if !b.is_empty() => b[i] = byte,
+                1 => b.insert(i, byte),
+                _ => b.truncate(i),
+            }
+            proptest::prop_assert!(check_decode_property(&b).is_ok(), "{:?}", String::from_utf8_lossy(&b));
+        }
     }
 
     #[test]
