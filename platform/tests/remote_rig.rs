@@ -119,6 +119,32 @@ fn a_served_platform_flies_a_rig_in_another_process_and_survives_losing_it() {
         telemetry(&mut c, 5.0, "rw", |f| f["mode"] == "rw")["t_s"]
     );
     drop(rig);
+
+    // The session kept everything: the loss, the refused command, the return, read back from
+    // the file after a clean stop.
+    let session = hello["session_id"].as_str().unwrap_or_default().to_string();
+    drop(c);
+    let mut p = p;
+    // SAFETY: kill(2) on our own child; SIGTERM asks it to finish the session.
+    unsafe {
+        libc::kill(p.child.id() as i32, libc::SIGTERM);
+    }
+    let _ = p.child.wait();
+    let csv = p.dir.join("csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .arg("export")
+        .arg(p.dir.join("sessions").join(format!("{session}.mcap")))
+        .arg("--csv")
+        .arg(&csv)
+        .output()
+        .expect("platform export");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let events = std::fs::read_to_string(csv.join("events.csv")).expect("events.csv");
+    let commands = std::fs::read_to_string(csv.join("commands.csv")).expect("commands.csv");
+    let lines: Vec<&str> = events.lines().filter(|l| l.contains("rig ")).collect();
+    println!("session events about the rig: {lines:#?}");
+    assert!(events.contains("rig connected") && events.contains("rig lost") && events.contains("rig back"), "{events}");
+    assert!(commands.contains("rig is lost"), "the refused command is in the session");
 }
 
 #[test]
@@ -187,10 +213,10 @@ fn fake_rig(
     (port, h)
 }
 
-fn rig_hello(period_s: f64) -> String {
+fn rig_hello(period_s: f64, timing: &str) -> String {
     format!(
         "{{\"type\":\"hello\",\"protocol\":1,\"role\":\"rig\",\"name\":\"fake\",\"kind\":\"sim\",\"period_s\":{period_s},\
-         \"timing\":[\"lockstep\"],\"inputs\":[\"t_s\",\"sun_v\",\"sun_present\",\"gyro_v\",\"mag_v\",\"gimbal_angle_v\",\
+         \"timing\":[\"{timing}\"],\"inputs\":[\"t_s\",\"sun_v\",\"sun_present\",\"gyro_v\",\"mag_v\",\"gimbal_angle_v\",\
          \"gimbal_rate_v\",\"tach_v\",\"supply_pressure_v\",\"regulated_pressure_v\",\"dmu_frame\"],\"outputs\":\
          [\"wheel_torque_v\",\"gimbal_rate_v\",\"gimbal_lock\",\"valves\"],\"dmu_frame_bytes\":30,\"truth\":false}}\n"
     )
@@ -204,16 +230,27 @@ fn a_rig_that_mismatches_or_talks_garbage_is_refused_or_lost_with_the_reason() {
         v.extend_from_slice(b"\"}\n");
         v
     };
-    let cases: Vec<(&str, String, Vec<u8>, &str)> = vec![
-        ("period", rig_hello(0.01), vec![], "period mismatch"),
-        ("garbage", rig_hello(0.005), b"this is not json\n".to_vec(), "malformed message"),
-        ("unknown", rig_hello(0.005), b"{\"type\":\"warp\"}\n".to_vec(), "unknown variant"),
-        ("oversized", rig_hello(0.005), oversized, "limit"),
+    // A sample as the document shows it, numbered `tick`.
+    let sample = |tick: u64| -> Vec<u8> {
+        let doc = include_str!("../../docs/rig-protocol.md");
+        let line = doc.lines().find(|l| l.starts_with("{\"type\":\"sample\"")).expect("the document's sample");
+        format!("{}\n", line.replacen("\"tick\":0", &format!("\"tick\":{tick}"), 1)).into_bytes()
+    };
+    let three: Vec<u8> = (0..3).flat_map(sample).collect();
+    let cases: Vec<(&str, String, Vec<u8>, &str, &[&str])> = vec![
+        ("period", rig_hello(0.01, "lockstep"), vec![], "period mismatch", &[]),
+        ("garbage", rig_hello(0.005, "lockstep"), b"this is not json\n".to_vec(), "malformed message", &[]),
+        ("unknown", rig_hello(0.005, "lockstep"), b"{\"type\":\"warp\"}\n".to_vec(), "unknown variant", &[]),
+        ("oversized", rig_hello(0.005, "lockstep"), oversized, "limit", &[]),
+        // A rig that stops sending: in lockstep its next sample is overdue...
+        ("stall-lockstep", rig_hello(0.005, "lockstep"), sample(0), "no sample 1 within", &[]),
+        // ... in real time the last sample repeats for a few ticks, then the rig is lost.
+        ("stall-real-time", rig_hello(0.005, "real_time"), three, "no sample for", &["--rig-timing", "real_time"]),
     ];
-    for (name, hello, then, says) in cases {
+    for (name, hello, then, says, extra) in cases {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let (port, heard) = fake_rig(hello, then, stop.clone());
-        let p = serve_remote(&format!("remote-bad-{name}"), port, &[]);
+        let p = serve_remote(&format!("remote-bad-{name}"), port, extra);
         let mut c = Client::connect(&p);
         // The reason is in the hello of a ground station that connects after it happened, or
         // in the event a connected one is sent when it happens.

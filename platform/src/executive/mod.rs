@@ -65,6 +65,11 @@ pub struct Executive<H: Hardware> {
     reopen_every: u64,
     /// Events of the link (lost, back) for the next tick's report.
     pending_events: Vec<Event>,
+    /// Added to the rig's sample times so the platform's clock runs on monotonic across a rig
+    /// that restarted with its own clock at 0 [s].
+    t_offset_s: f64,
+    /// The next sample after a reconnection sets `t_offset_s`.
+    rebase: bool,
 }
 
 /// What one tick returns to its caller.
@@ -86,6 +91,8 @@ impl<H: Hardware> Executive<H> {
             t_s: 0.0,
             reopen_every: 200,
             pending_events: Vec::new(),
+            t_offset_s: 0.0,
+            rebase: false,
         }
     }
 
@@ -169,6 +176,7 @@ impl<H: Hardware> Executive<H> {
                 match self.hw.open().and_then(|()| self.hw.activate()) {
                     Ok(()) => {
                         self.link = Link::Up;
+                        self.rebase = true;
                         let e = self.fsw.rig_back(self.t_s, &self.hw.describe().to_string());
                         self.pending_events.push(e);
                     }
@@ -188,7 +196,14 @@ impl<H: Hardware> Executive<H> {
         }
         if self.link == Link::Up {
             match self.hw.read() {
-                Ok(raw) => {
+                Ok(mut raw) => {
+                    if self.rebase {
+                        // A rig that comes back may have restarted its clock: the session's
+                        // time axis and the flight software's clock carry on from the last tick.
+                        self.t_offset_s = self.t_s + self.hw.period_s() - raw.t_s;
+                        self.rebase = false;
+                    }
+                    raw.t_s += self.t_offset_s;
                     let truth = self.hw.truth();
                     self.report.events.clear();
                     self.report.outcomes.clear();

@@ -195,7 +195,8 @@ impl FlightSoftware {
     /// the operator commands a mode after the rig is back. The event says so.
     pub fn rig_lost(&mut self, t_s: f64, why: &str) -> Event {
         self.sequencer = Sequencer::new(&self.cfg.sequencer, self.cfg.modes.rw_lock_angle_deg * DEG_TO_RAD);
-        let mut e = self.modes.safe(t_s, &format!("rig lost: {why}"));
+        let why = if why.starts_with("rig ") { why.to_string() } else { format!("rig lost: {why}") };
+        let mut e = self.modes.safe(t_s, &why);
         e.kind = EventKind::InterlockTrip;
         e
     }

@@ -216,3 +216,71 @@ fn ticks<H: Hardware>(
 pub fn unix_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fsw::config::FlightConfig;
+    use crate::fsw::flight_software::FlightSoftware;
+    use crate::hardware::simulated::{InitialState, SimulatedRig};
+    use crate::hardware::{HardwareError, RawInputs, RawOutputs, RigDescription};
+    use crate::sim::config::RigConfig;
+    use std::sync::Mutex;
+
+    /// The simulated rig, with a bug in its driver that panics on read `panic_at`, and a log of
+    /// what the loop did to it.
+    struct Faulty {
+        rig: SimulatedRig,
+        reads: u32,
+        panic_at: u32,
+        log: Arc<Mutex<Vec<String>>>,
+    }
+
+    impl Hardware for Faulty {
+        fn read(&mut self) -> Result<RawInputs, HardwareError> {
+            self.reads += 1;
+            if self.reads == self.panic_at {
+                panic!("a driver bug on read {}", self.reads);
+            }
+            self.rig.read()
+        }
+        fn write(&mut self, out: &RawOutputs) -> Result<(), HardwareError> {
+            self.log.lock().map_err(|e| HardwareError::Lost(e.to_string()))?.push(format!("write safe={}", *out == RawOutputs::safe()));
+            self.rig.write(out)
+        }
+        fn safe(&mut self) -> Result<(), HardwareError> {
+            self.log.lock().map_err(|e| HardwareError::Lost(e.to_string()))?.push("safe".into());
+            Ok(())
+        }
+        fn close(&mut self) {
+            if let Ok(mut l) = self.log.lock() {
+                l.push("close".into());
+            }
+        }
+        fn period_s(&self) -> f64 {
+            self.rig.period_s()
+        }
+        fn describe(&self) -> RigDescription {
+            self.rig.describe()
+        }
+    }
+
+    #[test]
+    fn a_panic_in_the_loop_leaves_the_rig_safe_and_says_so() {
+        let log = Arc::new(Mutex::new(vec![]));
+        let rig = SimulatedRig::new(&RigConfig::default_rig(), &InitialState::default(), 1).expect("rig");
+        let hw = Faulty { rig, reads: 0, panic_at: 20, log: log.clone() };
+        let ex = Executive::new(hw, FlightSoftware::new(&FlightConfig::default_flight()).expect("fsw"), None);
+        let (_cmd_tx, cmd_rx) = std::sync::mpsc::sync_channel(4);
+        let (tel_tx, _tel_rx) = tokio::sync::broadcast::channel(4);
+        let (rep_tx, _rep_rx) = tokio::sync::mpsc::unbounded_channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let r = run(ex, cmd_rx, tel_tx, rep_tx, None, stop, Duration::ZERO);
+        let log = log.lock().expect("log").clone();
+        println!("loop ended: {r:?}; the rig saw: first {:?} ... last {:?}", &log[..2], &log[log.len() - 3..]);
+        let e = r.expect_err("a panic is an error");
+        assert!(e.contains("panicked") && e.contains("a driver bug") && e.contains("safe"), "{e}");
+        assert_eq!(log.first().map(String::as_str), Some("safe"), "safe before the first write (activate)");
+        assert_eq!(&log[log.len() - 2..], ["safe", "close"], "safe, then let go, after the panic");
+    }
+}
