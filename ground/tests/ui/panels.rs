@@ -108,3 +108,30 @@ fn history_is_kept_current_without_a_click() {
     println!("history requests: {before} before, {} half a second after two acks", asks(&h));
     assert_eq!(asks(&h), before + 1, "one request for the burst of acks");
 }
+
+#[test]
+fn a_lost_rig_is_shown_as_lost_not_live_and_the_rig_is_named() {
+    let mut app = fed_app(100);
+    let mut f = frame(100);
+    f.mode = Mode::Safe;
+    f.rig.state = shared::telemetry::RigState::Lost;
+    f.rig.times_lost = 1;
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let lost = h.query_all_by_label_contains("RIG LOST").count();
+    let live = h.query_all_by_label("LIVE").count();
+    let named = h.query_all_by_label_contains("rig simulated").count();
+    println!("RIG LOST shown {lost}×, LIVE {live}× (the plots' own header aside), the rig named {named}×");
+    assert_eq!(lost, 1);
+    assert_eq!(named, 1);
+    // The frame after it from a rig that answers again: LIVE once more.
+    let mut app = fed_app(100);
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(frame(101)) });
+    let mut h = harness(app);
+    h.run();
+    assert_eq!(h.query_all_by_label_contains("RIG LOST").count(), 0);
+    let live_connected = h.query_all_by_label("LIVE").count();
+    println!("LIVE with the rig answering: {live_connected}×");
+    assert_eq!(live_connected, live + 1, "the top bar says LIVE only while the rig answers");
+}

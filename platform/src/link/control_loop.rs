@@ -245,7 +245,10 @@ mod tests {
             self.rig.read()
         }
         fn write(&mut self, out: &RawOutputs) -> Result<(), HardwareError> {
-            self.log.lock().map_err(|e| HardwareError::Lost(e.to_string()))?.push(format!("write safe={}", *out == RawOutputs::safe()));
+            self.log
+                .lock()
+                .map_err(|e| HardwareError::Lost(e.to_string()))?
+                .push(format!("write safe={}", *out == RawOutputs::safe()));
             self.rig.write(out)
         }
         fn safe(&mut self) -> Result<(), HardwareError> {
