@@ -89,35 +89,54 @@ fn a_fresh_platform_flies_cmg_mode_on_basilisk_physics() {
     println!("set_mode cmg: {} ({})", done["status"], done["reason"]);
     assert_eq!(done["status"], "completed", "{done}");
 
-    // Attitude held in CMG mode on Basilisk's physics for 10 s of rig time.
+    // Attitude held in CMG mode on Basilisk's physics: 20 s of rig time, judged on the last 10
+    // (the first seconds settle the sequence's hand-over), against Basilisk's own truth.
     let f = c.until(10.0, "cmg", |v| v["type"] == "telemetry" && v["frame"]["mode"] == "cmg");
     let t_cmg = f["frame"]["t_s"].as_f64().unwrap_or(0.0);
-    let mut worst_rate: f64 = 0.0;
-    let mut worst_err: f64 = 0.0;
+    let (mut worst_rate, mut worst_err, mut worst_est): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut last = f;
-    while last["frame"]["t_s"].as_f64().unwrap_or(0.0) < t_cmg + 10.0 {
+    let mut next_print = t_cmg;
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    while num(&last["frame"]["t_s"]) < t_cmg + 20.0 {
         c.send(json!({"type": "heartbeat"}));
         last = c.until(5.0, "cmg frames", |v| v["type"] == "telemetry");
         let fr = &last["frame"];
         assert_eq!(fr["mode"], "cmg", "left CMG mode: {}", fr["mode"]);
+        let t = num(&fr["t_s"]);
         let w = &fr["truth"]["attitude"]["omega_rad_s"];
-        let rate = (0..3).map(|i| w[i].as_f64().unwrap_or(f64::NAN).powi(2)).sum::<f64>().sqrt();
-        worst_rate = worst_rate.max(rate);
-        // The estimate against Basilisk's truth: what the flight software flies on.
-        let e = &fr["attitude"]["euler_rad"];
-        let t = &fr["truth"]["attitude"]["euler_rad"];
-        for i in 0..2 {
-            worst_err = worst_err.max((e[i].as_f64().unwrap_or(f64::NAN) - t[i].as_f64().unwrap_or(f64::NAN)).abs());
+        let rate = (0..3).map(|i| num(&w[i]).powi(2)).sum::<f64>().sqrt();
+        // The attitude error against the target: the angle of q_target* q_true.
+        let (q, qt) = (&fr["truth"]["attitude"]["q"], &fr["target_q"]);
+        let dot = (0..4).map(|i| num(&q[i]) * num(&qt[i])).sum::<f64>().abs().min(1.0);
+        let err = 2.0 * dot.acos();
+        let (e, tr) = (&fr["attitude"]["euler_rad"], &fr["truth"]["attitude"]["euler_rad"]);
+        let est = (0..2).map(|i| (num(&e[i]) - num(&tr[i])).abs()).fold(0.0, f64::max);
+        if t >= next_print {
+            println!(
+                "  t {:6.1} s: |omega| {:.3} deg/s, attitude error {:.2} deg, truth euler {} ",
+                t,
+                rate.to_degrees(),
+                err.to_degrees(),
+                tr
+            );
+            next_print += 2.0;
+        }
+        if t > t_cmg + 10.0 {
+            worst_rate = worst_rate.max(rate);
+            worst_err = worst_err.max(err);
+            worst_est = worst_est.max(est);
         }
     }
     println!(
-        "CMG hold over 10 s: worst |omega| {:.3} deg/s, worst roll/pitch estimate error {:.3} deg, singularity {}",
+        "CMG hold, last 10 of 20 s: worst |omega| {:.3} deg/s, worst attitude error {:.2} deg, worst roll/pitch estimate error {:.3} deg, singularity {}",
         worst_rate.to_degrees(),
         worst_err.to_degrees(),
+        worst_est.to_degrees(),
         last["frame"]["health"]["singularity_measure"]
     );
-    assert!(worst_rate.to_degrees() < 1.0, "the attitude is held");
-    assert!(worst_err.to_degrees() < 1.0, "the estimate follows Basilisk's truth");
+    assert!(worst_rate.to_degrees() < 0.5, "the attitude is held");
+    assert!(worst_err.to_degrees() < 2.0, "at its target");
+    assert!(worst_est.to_degrees() < 1.0, "the estimate follows Basilisk's truth");
 
     // The live shadow model reports its residual on this rig.
     let s = c.until(60.0, "a shadow frame", |v| {

@@ -56,7 +56,8 @@ pub fn start_with(dir: PathBuf, extra: &[&str]) -> Platform {
         } else {
             &["--rig", "../assets/iacs.toml"][..]
         })
-        .args(["--bind", "127.0.0.1:0", "--duration", "120"])
+        .args(["--bind", "127.0.0.1:0"])
+        .args(if extra.contains(&"--duration") { &[][..] } else { &["--duration", "120"][..] })
         .arg("--sessions")
         .arg(dir.join("sessions"))
         .arg("--token-file")
