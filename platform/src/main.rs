@@ -59,6 +59,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Play the experiment's steps on a rig in another process in lockstep (as fast as both
+        /// sides go; docs/rig-protocol.md) instead of its simulated rig.
+        #[arg(long, value_name = "HOST:PORT")]
+        rig_connect: Option<String>,
     },
     /// Run the simulated rig and the flight software at 200 Hz in real time, record the session,
     /// and serve the WebSocket link (/ws), the ground station (/) and the sessions.
@@ -379,7 +383,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Run { experiment, out, flight, quiet } => {
+        Command::Run { experiment, out, flight, quiet, rig_connect } => {
             let mut exp = platform::executive::experiment::Experiment::load(&experiment)?;
             // The session's metadata names the flight configuration flown.
             exp.flight = flight.or(exp.flight.clone());
@@ -389,7 +393,16 @@ fn run(cli: Cli) -> Result<()> {
             };
             let opts =
                 platform::executive::batch::BatchOptions { out_dir: Some(&out), progress: !quiet, observer: None };
-            let s = platform::executive::batch::run(&exp, &flight, opts)?;
+            let s = match rig_connect {
+                Some(addr) => {
+                    let mut cfg = platform::hardware::remote::HardwareFile::default_file().remote_rig;
+                    cfg.connect = addr;
+                    cfg.timing = platform::hardware::remote::protocol::Timing::Lockstep;
+                    let rig = platform::hardware::remote::RemoteRig::new(cfg, flight.executive.period_s);
+                    platform::executive::batch::run_on(&exp, &flight, opts, Box::new(rig))?
+                }
+                None => platform::executive::batch::run(&exp, &flight, opts)?,
+            };
             for e in &s.events {
                 println!("{:9.3} s  {:?}: {}", e.t_s, e.kind, e.message);
             }

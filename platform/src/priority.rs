@@ -18,13 +18,22 @@ pub enum Background {
 
 /// Lowers the calling thread to `level`. Raising a nice value needs no privilege; on a system
 /// that refuses it anyway the thread runs on at its old priority (nothing else depends on it).
+/// [`Background::Lowest`] also takes SCHED_IDLE (no privilege either): nice 19 alone still left
+/// a diagnosis on both cores able to hold the loop off for milliseconds (`platform bench --link
+/// --diagnose --rt-priority 0`: 8 overruns in 30 s), where an idle-class thread yields to any
+/// ordinary one at once.
 pub fn below_the_loop(level: Background) {
     #[cfg(target_os = "linux")]
     // SAFETY: gettid has no preconditions; setpriority(PRIO_PROCESS, tid, n) changes only the
-    // nice value of that one thread (Linux threads are scheduled entities of their own).
+    // nice value of that one thread (Linux threads are scheduled entities of their own);
+    // sched_setscheduler(0, ..) changes only the calling thread and `param` lives across it.
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
         libc::setpriority(libc::PRIO_PROCESS, tid, level as libc::c_int);
+        if level == Background::Lowest {
+            let param = libc::sched_param { sched_priority: 0 };
+            libc::sched_setscheduler(0, libc::SCHED_IDLE, &param);
+        }
     }
     #[cfg(not(target_os = "linux"))]
     let _ = level;
@@ -56,6 +65,18 @@ mod tests {
         .join()
         .expect("thread");
         println!("nice: this thread {before}, a background thread {lowered}, this thread after {}", nice_now());
+        #[cfg(target_os = "linux")]
+        {
+            // SAFETY: sched_getscheduler(0) reads the calling thread's policy.
+            let idle = std::thread::spawn(|| {
+                below_the_loop(Background::Lowest);
+                unsafe { libc::sched_getscheduler(0) }
+            })
+            .join()
+            .expect("thread");
+            println!("policy of a lowest background thread: {idle} (SCHED_IDLE = {})", libc::SCHED_IDLE);
+            assert_eq!(idle, libc::SCHED_IDLE);
+        }
         #[cfg(target_os = "linux")]
         assert_eq!(lowered, 19.max(before));
         assert_eq!(nice_now(), before);

@@ -57,7 +57,9 @@ pub fn run(b: &LinkBench) -> Result<()> {
 }
 
 fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
-    let served = Served::start(dir, &b.config, b.seconds + SETTLE_S + 30.0, &b.serve_args)?;
+    // A live diagnosis needs the shortest span recorded first.
+    let settle = if b.diagnose { shared::protocol::MIN_DIAGNOSE_S + 5.0 } else { SETTLE_S };
+    let served = Served::start(dir, &b.config, b.seconds + settle + 30.0, &b.serve_args)?;
     let step = (200.0 / b.rate_hz).round() as u64;
     let measuring = Arc::new(AtomicBool::new(false));
     let done = Arc::new(AtomicBool::new(false));
@@ -97,10 +99,8 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
     }
     let diagnoses = b.diagnose.then(|| {
         let (done, port, token) = (done.clone(), served.port, served.token.clone());
-        std::thread::spawn(move || diagnose_all_along(port, &token, &done))
+        std::thread::spawn(move || diagnose_all_along(port, &token, &done).context("the diagnosing operator"))
     });
-    // A live diagnosis needs the shortest span recorded first.
-    let settle = if b.diagnose { shared::protocol::MIN_DIAGNOSE_S + 5.0 } else { SETTLE_S };
     std::thread::sleep(Duration::from_secs_f64(settle));
     let (cpu0, self0, t0) = (served.cpu_s(), cpu_s_of("/proc/self/stat"), Instant::now());
     let wall0 = unix_ns();
@@ -114,7 +114,7 @@ fn measure(b: &LinkBench, dir: &std::path::Path) -> Result<()> {
     done.store(true, Ordering::Relaxed);
     let mut tallies = Vec::new();
     for t in threads {
-        tallies.push(t.join().map_err(|_| anyhow::anyhow!("a viewer thread panicked"))??);
+        tallies.push(t.join().map_err(|_| anyhow::anyhow!("a viewer thread panicked"))?.context("a viewer")?);
     }
     let diagnosed = match diagnoses {
         Some(h) => Some(h.join().map_err(|_| anyhow::anyhow!("the diagnosing client panicked"))??),

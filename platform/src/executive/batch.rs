@@ -6,6 +6,7 @@ use crate::executive::{Executive, SessionSink};
 use crate::fsw::commands::Incoming;
 use crate::fsw::config::FlightConfig;
 use crate::fsw::flight_software::FlightSoftware;
+use crate::hardware::Hardware;
 use crate::hardware::simulated::SimulatedRig;
 use crate::session::schema::Channels;
 use crate::session::{Recorder, RecorderConfig, RecorderThread, SessionInfo};
@@ -69,7 +70,35 @@ pub fn run_recording_with(
     opts: BatchOptions,
     rc: &RecorderConfig,
 ) -> Result<RunSummary> {
-    let rig = SimulatedRig::new(&exp.rig, &exp.initial, exp.seed).map_err(|e| anyhow!("rig: {e}"))?;
+    run_inner(exp, flight, opts, rc, None)
+}
+
+/// Plays `exp` on `rig` instead of the experiment's simulated rig (`platform run --rig-connect`:
+/// a rig in another process in lockstep, as fast as both sides go). The experiment's `rig`,
+/// `cm_offset_m` and `[initial]` are the simulated rig's and do not apply; its steps do.
+pub fn run_on(
+    exp: &Experiment,
+    flight: &FlightConfig,
+    opts: BatchOptions,
+    rig: Box<dyn Hardware + Send>,
+) -> Result<RunSummary> {
+    let rc = RecorderConfig::from_toml(RecorderConfig::DEFAULT_TOML).map_err(|e| anyhow!("recorder config: {e}"))?;
+    run_inner(exp, flight, opts, &rc, Some(rig))
+}
+
+fn run_inner(
+    exp: &Experiment,
+    flight: &FlightConfig,
+    opts: BatchOptions,
+    rc: &RecorderConfig,
+    rig: Option<Box<dyn Hardware + Send>>,
+) -> Result<RunSummary> {
+    let remote = rig.is_some();
+    let rig: Box<dyn Hardware + Send> = match rig {
+        Some(r) => r,
+        None => Box::new(SimulatedRig::new(&exp.rig, &exp.initial, exp.seed).map_err(|e| anyhow!("rig: {e}"))?),
+    };
+    let described = rig.describe();
     let fsw = FlightSoftware::new(flight).map_err(|e| anyhow!("flight software: {e}"))?;
     let (thread, sink) = match opts.out_dir {
         Some(dir) => {
@@ -79,7 +108,8 @@ pub fn run_recording_with(
             let path = dir.join(format!("{id}.mcap"));
             let info = SessionInfo::new(id)
                 .with_config("experiment", &serde_json::json!({ "name": exp.name, "description": exp.description, "duration_s": exp.duration_s, "seed": exp.seed, "steps": exp.steps }))?
-                .with_config("rig", &exp.rig)?
+                .with_config("rig", &(!remote).then_some(&exp.rig))?
+                .with_config("rig_connected", &described)?
                 .with_config("flight", &flight_source(exp.flight.as_deref()))?
                 .with_config("kind", &"batch")?;
             let mut rec = Recorder::create_with(&path, info, rc)?;
@@ -92,6 +122,8 @@ pub fn run_recording_with(
         None => (None, None),
     };
     let mut ex = Executive::new(rig, fsw, sink);
+    // Opened (a remote rig: connected, its hello checked) and activated, outputs safe first.
+    ex.start().map_err(|e| anyhow!("{e}"))?;
     let dt = flight.executive.period_s;
     let n = (exp.duration_s / dt).round() as u64;
     let bar = if opts.progress {
@@ -137,6 +169,7 @@ pub fn run_recording_with(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    ex.stop();
     drop(ex);
     let session = match thread {
         Some((t, path)) => {
