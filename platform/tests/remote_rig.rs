@@ -271,3 +271,28 @@ fn a_rig_that_mismatches_or_talks_garbage_is_refused_or_lost_with_the_reason() {
         assert!(heard.iter().any(|l| l.contains("goodbye")), "the platform said goodbye with the reason");
     }
 }
+
+#[test]
+fn a_batch_experiment_flies_a_remote_rig_in_lockstep() {
+    let rig = start_rig("127.0.0.1:0");
+    let dir = tmp("remote-run");
+    std::fs::write(
+        dir.join("exp.toml"),
+        "name = \"remote\"\nduration_s = 5.0\n[[at]]\nt_s = 0.0\ndo = { command = \"set_mode\", mode = \"rw\" }\n",
+    )
+    .expect("experiment");
+    let out = Command::new(env!("CARGO_BIN_EXE_platform"))
+        .args(["run", "--quiet", "--rig-connect", &format!("127.0.0.1:{}", rig.port), "--experiment"])
+        .arg(dir.join("exp.toml"))
+        .arg("--out")
+        .arg(dir.join("sessions"))
+        .output()
+        .expect("platform run");
+    let text = String::from_utf8_lossy(&out.stdout);
+    println!("{text}");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("1000 ticks (5.0 s of rig time)") && text.contains("mode rw"), "{text}");
+    let sessions: Vec<_> = std::fs::read_dir(dir.join("sessions")).expect("sessions").flatten().collect();
+    assert_eq!(sessions.len(), 1, "one session recorded");
+    let _ = std::fs::remove_dir_all(&dir);
+}
