@@ -237,7 +237,9 @@ fn a_rig_that_mismatches_or_talks_garbage_is_refused_or_lost_with_the_reason() {
         format!("{}\n", line.replacen("\"tick\":0", &format!("\"tick\":{tick}"), 1)).into_bytes()
     };
     let three: Vec<u8> = (0..3).flat_map(sample).collect();
-    let cases: Vec<(&str, String, Vec<u8>, &str, &[&str])> = vec![
+    // (name, the rig's hello, what it sends after start, what the reason says, serve's flags)
+    type Case<'a> = (&'a str, String, Vec<u8>, &'a str, &'a [&'a str]);
+    let cases: Vec<Case> = vec![
         ("period", rig_hello(0.01, "lockstep"), vec![], "period mismatch", &[]),
         ("garbage", rig_hello(0.005, "lockstep"), b"this is not json\n".to_vec(), "malformed message", &[]),
         ("unknown", rig_hello(0.005, "lockstep"), b"{\"type\":\"warp\"}\n".to_vec(), "unknown variant", &[]),
