@@ -26,7 +26,9 @@ python3 scripts/boundary-check.py platform/src
 # (cargo holds its build lock while it tests, so the binary is run directly).
 phase "test build"
 cargo test --workspace --no-run
-endurance_bin="$(cargo test -p platform --test endurance --no-run --message-format=json 2>/dev/null \
+# The workspace's feature set, as above: a `-p platform` build resolves some dependencies' features
+# differently and would put another `target/debug/platform` in place under the running tests.
+endurance_bin="$(cargo test --workspace --no-run --message-format=json 2>/dev/null \
   | python3 -c 'import json, sys
 for line in sys.stdin:
     m = json.loads(line)
