@@ -60,6 +60,9 @@ if cargo +nightly --version > /dev/null 2>&1 && cargo fuzz --version > /dev/null
   scratch="$(mktemp -d)"
   (cd fuzz && cargo +nightly fuzz run decode_client "$scratch" corpus/decode_client seeds/decode_client -- \
     -dict=decode_client.dict -max_total_time=30 2>&1 | tail -3)
+  # The rig protocol's decoder (docs/rig-protocol.md), the same way.
+  (cd fuzz && cargo +nightly fuzz run decode_rig "$scratch" corpus/decode_rig seeds/decode_rig -- \
+    -max_total_time=30 2>&1 | tail -3)
   rm -rf "$scratch"
 else
   echo "fuzz: no nightly toolchain or cargo-fuzz here; the corpus replay in cargo test covers it"

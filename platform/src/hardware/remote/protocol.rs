@@ -157,8 +157,10 @@ pub fn decode(line: &[u8], max_bytes: usize) -> Result<Message, String> {
     }
     let text = std::str::from_utf8(line).map_err(|e| format!("a message is not UTF-8: {e}"))?;
     serde_json::from_str(text.trim_end_matches('\r')).map_err(|e| {
+        // Short whatever the input: serde's own text can quote much of a long message.
+        let why: String = e.to_string().chars().take(200).collect();
         let shown: String = text.chars().take(120).collect();
-        format!("malformed message ({e}): {shown}")
+        format!("malformed message ({why}): {shown}")
     })
 }
 
@@ -274,7 +276,13 @@ mod tests {
         assert!(n >= 7, "{n} examples");
     }
 
-    fn fuzz_inputs() -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    /// Read once: the mutation property picks from them for every case.
+    fn fuzz_inputs() -> &'static [(std::path::PathBuf, Vec<u8>)] {
+        static INPUTS: std::sync::OnceLock<Vec<(std::path::PathBuf, Vec<u8>)>> = std::sync::OnceLock::new();
+        INPUTS.get_or_init(read_fuzz_inputs)
+    }
+
+    fn read_fuzz_inputs() -> Vec<(std::path::PathBuf, Vec<u8>)> {
         let fuzz = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz");
         let mut out = vec![];
         for dir in ["seeds/decode_rig", "corpus/decode_rig"] {
@@ -293,14 +301,14 @@ mod tests {
     fn the_fuzz_corpus_replays_clean() {
         let inputs = fuzz_inputs();
         let mut taken = 0;
-        for (path, bytes) in &inputs {
+        for (path, bytes) in inputs {
             if let Err(why) = check_decode_property(bytes) {
                 panic!("{}: {why}", path.display());
             }
             taken += usize::from(decode(bytes, 65536).is_ok());
         }
         println!("rig protocol fuzz inputs: {} ({taken} taken, the rest refused with a reason)", inputs.len());
-        assert!(inputs.len() >= 30, "the seeds are in the repository");
+        assert!(inputs.len() >= 1000, "the corpus is in the repository (fuzz/corpus/decode_rig), not only the seeds");
         assert!(taken >= 7, "the document's examples are taken");
     }
 
