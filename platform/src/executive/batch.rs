@@ -96,7 +96,11 @@ fn run_inner(
     let remote = rig.is_some();
     let rig: Box<dyn Hardware + Send> = match rig {
         Some(r) => r,
-        None => Box::new(SimulatedRig::new(&exp.rig, &exp.initial, exp.seed).map_err(|e| anyhow!("rig: {e}"))?),
+        None => Box::new(
+            SimulatedRig::new(&exp.rig, &exp.initial, exp.seed)
+                .map_err(|e| anyhow!("rig: {e}"))?
+                .named(format!("the simulated rig of experiment {}", exp.name)),
+        ),
     };
     let described = rig.describe();
     let fsw = FlightSoftware::new(flight).map_err(|e| anyhow!("flight software: {e}"))?;
