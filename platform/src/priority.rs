@@ -5,6 +5,8 @@
 //! loop itself takes real-time priority (SCHED_FIFO) where it is allowed
 //! (`link::control_loop::Realtime`).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 /// How far below the loop a background thread runs: its nice value (0 normal … 19 lowest).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Background {
@@ -16,12 +18,30 @@ pub enum Background {
     Lowest = 19,
 }
 
+/// Whether the control loop holds real-time priority (set by the loop once it has it).
+static LOOP_REALTIME: AtomicBool = AtomicBool::new(false);
+
+/// Says that the control loop got (or gave up) SCHED_FIFO: background threads lowered after
+/// this choose their class by it ([`below_the_loop`]).
+pub fn set_loop_realtime(yes: bool) {
+    LOOP_REALTIME.store(yes, Ordering::SeqCst);
+}
+
+/// Whether the control loop said it holds real-time priority.
+pub fn loop_is_realtime() -> bool {
+    LOOP_REALTIME.load(Ordering::SeqCst)
+}
+
 /// Lowers the calling thread to `level`. Raising a nice value needs no privilege; on a system
 /// that refuses it anyway the thread runs on at its old priority (nothing else depends on it).
-/// [`Background::Lowest`] also takes SCHED_IDLE (no privilege either): nice 19 alone still left
-/// a diagnosis on both cores able to hold the loop off for milliseconds (`platform bench --link
-/// --diagnose --rt-priority 0`: 8 overruns in 30 s), where an idle-class thread yields to any
-/// ordinary one at once.
+///
+/// [`Background::Lowest`] also takes SCHED_IDLE (no privilege either) where the loop is an
+/// ordinary thread: nice 19 alone still left a diagnosis on both cores able to hold such a loop
+/// off for milliseconds (`platform bench --link --diagnose --rt-priority 0`: 8 overruns in 30 s),
+/// where an idle-class thread yields to any ordinary one at once. A SCHED_FIFO loop preempts
+/// every ordinary thread anyway, so there it stays at nice 19: an idle-class diagnosis would get
+/// no CPU at all while anything else on the PC is busy (a build, a browser), and Diagnose would
+/// never finish.
 pub fn below_the_loop(level: Background) {
     #[cfg(target_os = "linux")]
     // SAFETY: gettid has no preconditions; setpriority(PRIO_PROCESS, tid, n) changes only the
@@ -30,7 +50,7 @@ pub fn below_the_loop(level: Background) {
     unsafe {
         let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
         libc::setpriority(libc::PRIO_PROCESS, tid, level as libc::c_int);
-        if level == Background::Lowest {
+        if level == Background::Lowest && !loop_is_realtime() {
             let param = libc::sched_param { sched_priority: 0 };
             libc::sched_setscheduler(0, libc::SCHED_IDLE, &param);
         }
@@ -70,12 +90,19 @@ mod tests {
             // SAFETY: sched_getscheduler(0) reads the calling thread's policy.
             let idle = std::thread::spawn(|| {
                 below_the_loop(Background::Lowest);
-                unsafe { libc::sched_getscheduler(0) }
+                (loop_is_realtime(), unsafe { libc::sched_getscheduler(0) })
             })
             .join()
             .expect("thread");
-            println!("policy of a lowest background thread: {idle} (SCHED_IDLE = {})", libc::SCHED_IDLE);
-            assert_eq!(idle, libc::SCHED_IDLE);
+            println!(
+                "policy of a lowest background thread (loop real-time: {}): {} (SCHED_IDLE = {}, SCHED_OTHER = {})",
+                idle.0,
+                idle.1,
+                libc::SCHED_IDLE,
+                libc::SCHED_OTHER
+            );
+            // Idle class beside an ordinary loop; nice 19 only beside a SCHED_FIFO one.
+            assert_eq!(idle.1, if idle.0 { libc::SCHED_OTHER } else { libc::SCHED_IDLE });
         }
         #[cfg(target_os = "linux")]
         assert_eq!(lowered, 19.max(before));

@@ -452,6 +452,25 @@ fn session_files_stream_with_ranges_etags_and_a_download_limit() {
 }
 
 /// The favicon is served whether or not the server has the web bundle.
+/// At the end of its `--duration` the platform closes each connection with 1001 (going away)
+/// and says why, rather than resetting the socket under the ground station.
+#[test]
+fn a_stopping_platform_says_so_to_each_connection() {
+    let dir = tmp("stopping");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let p = start_with(dir, &["--duration", "3"]);
+    let mut a = Client::connect(&p);
+    let mut b = Client::connect(&p);
+    b.operator(&p);
+    for (who, c) in [("viewer", &mut a), ("operator", &mut b)] {
+        let close = c.close_frame(30.0);
+        println!("{who}: {close:?}");
+        let (code, reason) = close.expect("a close frame");
+        assert_eq!(code, 1001);
+        assert!(reason.contains("--duration"), "{reason}");
+    }
+}
+
 #[test]
 fn favicon_is_served() {
     use std::io::{Read, Write};
@@ -538,7 +557,15 @@ fn a_slow_client_loses_frames_and_is_told() {
 }
 
 /// `platform serve` whose simulated rig is `rig_toml`, with the shadow's shares over 20 s.
+/// The shipped demo rig of "Model vs rig": `extends = "nominal"` and its centre of mass.
+const DEMO_RIG: &str = include_str!("../../assets/demo-rig.toml");
+
 fn start_shadow(name: &str, rig_toml: &str) -> Platform {
+    start_shadow_for(name, rig_toml, "120")
+}
+
+/// `start_shadow` for `duration_s` of wall time.
+fn start_shadow_for(name: &str, rig_toml: &str, duration_s: &str) -> Platform {
     let dir = tmp(name);
     std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
     std::fs::write(dir.join("rig.toml"), rig_toml).expect("rig.toml");
@@ -546,7 +573,7 @@ fn start_shadow(name: &str, rig_toml: &str) -> Platform {
     std::fs::write(dir.join("shadow.toml"), shadow).expect("shadow.toml");
     let (rig, cfg) = (dir.join("rig.toml"), dir.join("shadow.toml"));
     let (rig, cfg) = (rig.to_string_lossy().into_owned(), cfg.to_string_lossy().into_owned());
-    start_with(dir, &["--rig", &rig, "--shadow-config", &cfg])
+    start_with(dir, &["--rig", &rig, "--shadow-config", &cfg, "--duration", duration_s])
 }
 
 /// The first shadow frame whose shares cover at least `span_s`, printed channel by channel.
@@ -601,15 +628,12 @@ fn shadow_of_a_null_rig_stays_in_the_noise_band() {
     assert!(cpu > 0.0 && cpu < 0.5, "shadow CPU {cpu}");
 }
 
-/// The simulated rig's centre of mass 3× further off the pivot sideways than the model's: the
-/// idle platform swings differently, the live residual leaves the noise band on the body rates
-/// and the where-share names them.
+/// The shipped demo rig (`assets/demo-rig.toml`: the centre of mass twice as far off the pivot
+/// as the model's): the idle platform swings differently, the live residual leaves the noise
+/// band on the body rates and the where-share names them.
 #[test]
 fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
-    let nominal = include_str!("../../assets/iacs.toml");
-    let rig = nominal.replace("cm_offset_m = [0.00001, -0.00001, 0.0001]", "cm_offset_m = [0.00003, -0.00003, 0.0001]");
-    assert_ne!(rig, nominal, "the rig file changed");
-    let p = start_shadow("shadow-cm", &rig);
+    let p = start_shadow("shadow-cm", DEMO_RIG);
     let mut c = Client::connect(&p);
     let f = shadow_frame(&mut c, 15.0);
     let band = f["noise_band_mean_r2"].as_f64().expect("band");
@@ -672,13 +696,14 @@ fn shadow_shows_a_centre_of_mass_offset_the_model_lacks() {
 /// Diagnose and Apply through the protocol: the rig's centre of mass is off as in the test
 /// above; a viewer may not diagnose; the operator diagnoses the live rig's last 50 s; the
 /// diagnosis names the centre-of-mass offset; applying its corrected model takes the live
-/// residual back towards the noise on data the fit never saw.
+/// residual back towards the noise on data the fit never saw. The demo rig swings the same way
+/// for as long as it runs (it never reaches its stop), so the figure after Apply does not depend
+/// on how long the diagnosis took on a busy machine.
 #[test]
 fn diagnose_and_apply_over_the_link_close_the_gap() {
     use shared::channels::GYRO;
-    let nominal = include_str!("../../assets/iacs.toml");
-    let rig = nominal.replace("cm_offset_m = [0.00001, -0.00001, 0.0001]", "cm_offset_m = [0.00003, -0.00003, 0.0001]");
-    let p = start_shadow("shadow-diagnose", &rig);
+    // Long enough for a diagnosis on a machine busy with other tests: it runs below the loop.
+    let p = start_shadow_for("shadow-diagnose", DEMO_RIG, "900");
     let mut viewer = Client::connect(&p);
     viewer.send(json!({"type": "diagnose", "span": {"source": "live", "last_s": 50.0}}));
     let e = viewer.error();
@@ -711,7 +736,7 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
     let e = c.until(10.0, "the second diagnose refused", |v| v["type"] == "error")["reason"].clone();
     println!("second diagnose: {e}");
     assert!(e.as_str().unwrap_or_default().contains("is running"));
-    let done = c.until(120.0, "diagnosis finished", |v| v["type"] == "diagnosis" && v["status"]["state"] != "running")
+    let done = c.until(600.0, "diagnosis finished", |v| v["type"] == "diagnosis" && v["status"]["state"] != "running")
         ["status"]
         .clone();
     println!("diagnosis: {}", serde_json::to_string_pretty(&done).unwrap_or_default());
@@ -737,9 +762,11 @@ fn diagnose_and_apply_over_the_link_close_the_gap() {
     let excess = |f: &Value| (0..2).map(|k| mean_r2(f, GYRO + k) - 1.0).sum::<f64>();
     let (b, a) = (excess(&before), excess(&after));
     println!(
-        "gyro p + q mean r² excess over the noise: {b:.2} before (model {}), {a:.2} after (model {}): {:.1} % of it gone",
+        "gyro p + q mean r² excess over the noise: {b:.2} before (model {}), {a:.2} after (model {}, t = {} s, shadow frames dropped {}): {:.1} % of it gone",
         before["model"],
         after["model"],
+        after["t_s"],
+        after["dropped_frames"],
         100.0 * (b - a) / b
     );
     assert!(b > 5.0 && (b - a) >= 0.8 * b, "Apply takes at least 80 % of the excess away");

@@ -1,5 +1,6 @@
 // Model vs rig in a real browser (issue 14): a fresh `platform serve` whose simulated rig has
-// an effect the nominal model lacks (the centre of mass 3× further off the pivot sideways), the
+// an effect the nominal model lacks (the shipped demo rig, assets/demo-rig.toml: the centre of
+// mass three times as far off the pivot), the
 // ground station in Debian's Chromium headless, every step a real click on the canvas. The page
 // shows the gap on the body rates; the operator opens "Diagnose and apply", diagnoses the live
 // rig's last 50 s, reads the result (the centre-of-mass offset named), applies the corrected
@@ -19,10 +20,6 @@ const work = mkdtempSync(join(tmpdir(), "iacs-browser-model-"));
 const bin = platformBin(root);
 const token = "browser-model-operator-token-0123456789";
 writeFileSync(join(work, "token"), token + "\n");
-const nominal = readFileSync(join(root, "assets/iacs.toml"), "utf8");
-const rig = nominal.replace("cm_offset_m = [0.00001, -0.00001, 0.0001]", "cm_offset_m = [0.00003, -0.00003, 0.0001]");
-if (rig === nominal) throw new Error("assets/iacs.toml has no cm_offset_m line to change");
-writeFileSync(join(work, "rig.toml"), rig);
 // Shares over 20 s, so the residual after Apply is read within a minute.
 writeFileSync(join(work, "shadow.toml"),
   readFileSync(join(root, "assets/shadow.toml"), "utf8").replace("horizon_s = 60.0", "horizon_s = 20.0"));
@@ -31,7 +28,7 @@ const { figures, figure, fail, check } = reporter();
 // Gyro p and q: their mean r² above the noise's 1.
 const excess = (m) => m.mean_r2[0] + m.mean_r2[1] - 2;
 
-const { platform, port } = await startPlatform(bin, ["--rig", join(work, "rig.toml"),
+const { platform, port } = await startPlatform(bin, ["--rig", join(root, "assets/demo-rig.toml"),
   "--shadow-config", join(work, "shadow.toml"), "--sessions", join(work, "sessions"),
   "--token-file", join(work, "token"), "--web", join(root, "target/web"), "--duration", "600"], root);
 const browser = await launchChromium(mkdtempSync(join(tmpdir(), "iacs-chromium-")));

@@ -47,3 +47,39 @@ fn checks_name_key_and_value() {
     assert!(check::unit_vector("u", &[1.0, 1e-4, 0.0], 1e-3).is_ok());
     assert!(check::unit_vector("u", &[1.0, 1e-2, 0.0], 1e-6).is_err());
 }
+
+#[test]
+fn extends_merges_a_base_and_names_what_is_wrong() {
+    let dir = std::env::temp_dir().join(format!("iacs-config-extends-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let builtin = "[a]\nx = 1.0\ny = [1.0, 2.0]\n[b]\nz = 3.0\n";
+    let merged = resolve_extends("extends = \"nominal\"\n[a]\ny = [5.0]\n", &dir, builtin).unwrap();
+    let t: toml::Table = toml::from_str(&merged).unwrap();
+    println!("merged: {t:?}");
+    assert_eq!(t["a"]["x"].as_float(), Some(1.0), "a key the file leaves out comes from the base");
+    assert_eq!(t["a"]["y"].as_array().map(|a| a.len()), Some(1), "an array replaces the base's whole");
+    assert_eq!(t["b"]["z"].as_float(), Some(3.0));
+    assert!(!t.contains_key("extends"));
+    // A file base, relative to the file, extending the built-in one in turn.
+    std::fs::write(dir.join("base.toml"), "extends = \"nominal\"\n[b]\nz = 4.0\n").unwrap();
+    let merged = resolve_extends("extends = \"base.toml\"\n", &dir, builtin).unwrap();
+    let t: toml::Table = toml::from_str(&merged).unwrap();
+    assert_eq!((t["a"]["x"].as_float(), t["b"]["z"].as_float()), (Some(1.0), Some(4.0)));
+    // Without `extends` the text is the file's own.
+    assert_eq!(resolve_extends("[a]\nx = 2.0\n", &dir, builtin).unwrap(), "[a]\nx = 2.0\n");
+    let e = resolve_extends("extends = 3\n", &dir, builtin).unwrap_err().to_string();
+    println!("{e}");
+    assert!(e.contains("extends must be a string"), "{e}");
+    let e = resolve_extends("extends = \"missing.toml\"\n", &dir, builtin).unwrap_err().to_string();
+    println!("{e}");
+    assert!(e.contains("missing.toml") && e.contains("cannot read"), "{e}");
+    std::fs::write(dir.join("loop.toml"), "extends = \"loop.toml\"\n").unwrap();
+    let e = resolve_extends("extends = \"loop.toml\"\n", &dir, builtin).unwrap_err().to_string();
+    println!("{e}");
+    assert!(e.contains("deep"), "{e}");
+    std::fs::write(dir.join("bad.toml"), "extends = \"nominal\"\n[a\n").unwrap();
+    let e = resolve_extends("extends = \"bad.toml\"\n", &dir, builtin).unwrap_err().to_string();
+    println!("{e}");
+    assert!(e.contains("bad.toml"), "the error names the base file: {e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,6 +12,9 @@ use std::sync::Arc;
 use std::time::Instant;
 use tokio::sync::{broadcast, mpsc};
 
+/// Close code when the platform stops (RFC 6455: going away).
+pub const CLOSE_GOING_AWAY: u16 = 1001;
+
 /// Close code for an over-long frame (RFC 6455: message too big).
 const CLOSE_TOO_BIG: u16 = 1009;
 /// Most time between two replay state messages while playing [s]: the client's timeline shows
@@ -368,6 +371,7 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
         rate: hub.cfg.rate_limit_per_s,
         burst: hub.cfg.rate_limit_burst,
     };
+    let mut stopping = hub.stopping.subscribe();
     let mut limited_since: Option<Instant> = None;
     let mut replay_tick = tokio::time::interval(std::time::Duration::from_millis(REPLAY_TICK_MS));
     let mut last_replay = Instant::now();
@@ -416,6 +420,20 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                     Ok(msg) => c.handle(msg).await,
                     Err(e) => c.error(e).await,
                 }
+            }
+            _ = stopping.changed() => {
+                let reason = stopping.borrow().clone().unwrap_or_else(|| "platform stopped".into());
+                let _ = close_tx.send(CloseFrame { code: CLOSE_GOING_AWAY, reason: Utf8Bytes::from(reason) }).await;
+                // The client's Close ends the handshake; a silent one is let go after a second.
+                let _ = tokio::time::timeout(std::time::Duration::from_secs(1), async {
+                    while let Some(Ok(m)) = stream.next().await {
+                        if matches!(m, Message::Close(_)) {
+                            break;
+                        }
+                    }
+                })
+                .await;
+                break;
             }
             t = tel.recv() => match t {
                 Ok(t) => c.telemetry(&t),

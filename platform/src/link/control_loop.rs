@@ -70,6 +70,7 @@ impl Realtime {
             // SAFETY: pthread_self is this thread; param lives across the call.
             let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
             if r == 0 {
+                crate::priority::set_loop_realtime(true);
                 said.push(format!("SCHED_FIFO priority {p}"));
             } else {
                 let why = std::io::Error::from_raw_os_error(r);

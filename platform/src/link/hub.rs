@@ -85,6 +85,9 @@ pub struct Hub {
     /// The shadow's settings, when this platform runs one: a replayed session recorded without a
     /// shadow gets one recomputed with the shadow's model now.
     pub shadow_config: Option<crate::shadow::ShadowConfig>,
+    /// Turns true when the platform stops: each connection sends a Close (1001, going away)
+    /// saying why, instead of the socket being reset under the ground station.
+    pub stopping: tokio::sync::watch::Sender<Option<String>>,
     commands: std::sync::mpsc::SyncSender<Incoming>,
     next_client: AtomicU64,
     state: Mutex<State>,
@@ -134,6 +137,7 @@ impl Hub {
             broadcast,
             diagnoses: Arc::new(super::diagnose::Diagnoses::default()),
             shadow_config: None,
+            stopping: tokio::sync::watch::Sender::new(None),
             commands,
             next_client: AtomicU64::new(1),
             state: Mutex::new(State {
@@ -163,6 +167,11 @@ impl Hub {
     fn state(&self) -> MutexGuard<'_, State> {
         // A panic while holding the lock must not take the link down with it.
         self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Connections open now.
+    pub fn client_count(&self) -> usize {
+        self.state().clients.len()
     }
 
     pub fn register(&self, tx: mpsc::Sender<ServerMessage>) -> u64 {

@@ -293,7 +293,9 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         hub.shadow_config = Some(setup.config.clone());
     }
     let hub = Arc::new(hub);
-    let (shadow_tx, shadow_thread) = match opts.shadow {
+    // The shadow's thread starts once the loop has its priority: how far below the loop it runs
+    // depends on whether the loop got real-time priority (`priority::below_the_loop`).
+    let (shadow_tx, shadow_pending) = match opts.shadow {
         Some(setup) => {
             let diag = crate::diagnosis::config::DiagnosisConfig::default_config();
             let spec = crate::diagnosis::library::ModelSpec::from_rig(setup.model);
@@ -311,9 +313,8 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
                 recorder: Some(shadow_recorder),
                 models: model_rx,
             };
-            let handle = crate::shadow::thread::spawn(runner, rx, out).context("cannot start the shadow thread")?;
             println!("shadow model: {}", setup.name);
-            (Some(tx), Some(handle))
+            (Some(tx), Some((runner, rx, out)))
         }
         None => {
             drop(shadow_recorder);
@@ -343,6 +344,12 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         Ok(Err(e)) => bail!("control loop scheduling: {e}"),
         Err(_) => bail!("the control loop thread ended before it started"),
     }
+    let shadow_thread = match shadow_pending {
+        Some((runner, rx, out)) => {
+            Some(crate::shadow::thread::spawn(runner, rx, out).context("cannot start the shadow thread")?)
+        }
+        None => None,
+    };
 
     // This thread serves the link from here on: below the loop (the loop's thread was made
     // before, at the priority it had). The link's threads below the loop; the diagnosis's pool threads at the lowest (rayon's
@@ -406,16 +413,19 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
                 }
             };
             let ctrl_c = tokio::signal::ctrl_c();
+            let (signal, timed) = ("platform stopped (Ctrl-C or SIGTERM)", "platform stopped (its --duration ran out)");
             #[cfg(unix)]
             {
                 match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-                    Ok(mut term) => tokio::select! { _ = ctrl_c => {}, _ = term.recv() => {}, _ = duration => {} },
-                    Err(_) => tokio::select! { _ = ctrl_c => {}, _ = duration => {} },
+                    Ok(mut term) => {
+                        tokio::select! { _ = ctrl_c => signal, _ = term.recv() => signal, _ = duration => timed }
+                    }
+                    Err(_) => tokio::select! { _ = ctrl_c => signal, _ = duration => timed },
                 }
             }
             #[cfg(not(unix))]
             {
-                tokio::select! { _ = ctrl_c => {}, _ = duration => {} }
+                tokio::select! { _ = ctrl_c => signal, _ = duration => timed }
             }
         };
         // Telemetry frames are small writes that must go out at once: without TCP_NODELAY,
@@ -424,10 +434,20 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         let listener = listener.tap_io(|tcp| {
             let _ = tcp.set_nodelay(true);
         });
+        // On stop every connection is told so with a Close frame, and given a moment to answer.
+        let closing = hub.clone();
+        let shutdown = async move {
+            let why = shutdown.await;
+            let _ = closing.stopping.send(Some(why.to_string()));
+        };
         axum::serve(listener, app.into_make_service_with_connect_info::<SocketAddr>())
             .with_graceful_shutdown(shutdown)
             .await
             .context("server failed")?;
+        let deadline = tokio::time::Instant::now() + std::time::Duration::from_secs(2);
+        while hub.client_count() > 0 && tokio::time::Instant::now() < deadline {
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
         Ok(())
     });
     stop.store(true, Ordering::Relaxed);

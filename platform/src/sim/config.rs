@@ -108,8 +108,10 @@ impl RigConfig {
         Self::parse(Self::DEFAULT_TOML).unwrap_or_else(|e| panic!("assets/iacs.toml is invalid: {e}"))
     }
 
+    /// Reads a rig file; it may be the nominal rig plus what differs (`extends = "nominal"`,
+    /// [`config::resolve_extends`]).
     pub fn load(path: &Path) -> Result<RigConfig, ConfigError> {
-        config::load_toml(path, Self::parse)
+        config::load_toml_extending(path, Self::DEFAULT_TOML, Self::parse)
     }
 
     pub fn parse(text: &str) -> Result<RigConfig, ConfigError> {
