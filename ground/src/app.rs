@@ -15,6 +15,7 @@ mod bottom;
 pub mod checks;
 mod commands;
 mod diagnose;
+pub mod liveness;
 mod model_view;
 mod plot_lines;
 mod plots;
@@ -46,6 +47,17 @@ pub struct PendingConfirm {
     pub command: Command,
     /// What it does, in words, for the dialog.
     pub what: String,
+    /// Why it asks: a hazardous command, or a display behind the rig.
+    pub why: ConfirmWhy,
+}
+
+/// Why a command waits for the operator's confirmation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConfirmWhy {
+    /// Thrusters, an interlock override, a pulse: the platform asks for `confirm: true`.
+    Hazardous,
+    /// The screen shows the rig as it was seconds ago ([`liveness`]).
+    DisplayBehind,
 }
 
 /// The text fields of the command panels (kept as typed, parsed when sent).
@@ -203,6 +215,10 @@ pub struct GroundApp {
     styled: bool,
     /// The plots as drawn in the last frame.
     plot_stats: Vec<PlotStat>,
+    /// How old the live frame on screen is ([`liveness`]).
+    liveness: liveness::Liveness,
+    /// The wall clock [Unix s] (tests set their own).
+    clock: fn() -> f64,
 }
 
 impl GroundApp {
@@ -252,7 +268,20 @@ impl GroundApp {
             rects: Vec::new(),
             styled: false,
             plot_stats: Vec::new(),
+            liveness: liveness::Liveness::default(),
+            clock: liveness::wall_now_unix_s,
         }
+    }
+
+    /// The app with `clock` [Unix s] for its wall clock (tests of the display's age).
+    pub fn with_clock(mut self, clock: fn() -> f64) -> GroundApp {
+        self.clock = clock;
+        self
+    }
+
+    /// How old the live frame on screen was at the last draw.
+    pub fn live_age(&self) -> liveness::LiveAge {
+        self.liveness.age()
     }
 
     /// Starts (or restarts) the link to `url`.
@@ -329,7 +358,12 @@ impl GroundApp {
                 _ => None,
             })
             .collect();
+        let age = self.liveness.age();
         serde_json::json!({
+            "rig_t_s": age.rig_t_s,
+            "lag_s": age.lag_s,
+            "behind_s": age.behind_s,
+            "stale": age.stale,
             "connected": self.session.is_connected(),
             "seeks": seeks,
             "holds_authority": self.session.holds_authority(),
@@ -408,8 +442,20 @@ impl GroundApp {
         self.session.send(m)
     }
 
-    /// Sends a command with the next id (the session notes it for the ack lifecycle).
+    /// Sends a command with the next id (the session notes it for the ack lifecycle). While the
+    /// display is behind the rig, a command chosen by what the screen shows asks first; going to
+    /// Safe and stopping an identification never wait.
     fn command(&mut self, command: Command) {
+        let age = self.liveness.age();
+        if age.stale && !self.store().replaying && !never_waits(&command) {
+            let what = format!(
+                "The screen shows the rig as it was {} ago: what you see is not the rig now. Send \"{}\" anyway?",
+                liveness::lag_words(age.behind_s.unwrap_or(0.0)),
+                crate::session::describe(&command)
+            );
+            self.pending = Some(PendingConfirm { command, what, why: ConfirmWhy::DisplayBehind });
+            return;
+        }
         self.session.command(command);
     }
 
@@ -434,7 +480,7 @@ impl GroundApp {
 
     /// A hazardous command: asks first; the dialog's "Confirm" sends it.
     fn ask_confirm(&mut self, command: Command, what: String) {
-        self.pending = Some(PendingConfirm { command, what });
+        self.pending = Some(PendingConfirm { command, what, why: ConfirmWhy::Hazardous });
     }
 
     /// Handles what the link delivered (tests feed it the same way).
@@ -477,6 +523,8 @@ impl GroundApp {
             self.styled = true;
         }
         self.rects.clear();
+        let live = self.session.store().latest.as_ref().map(|t| (t.t_s, t.timing.wall_unix_ns));
+        self.liveness.on_draw((self.clock)(), live);
         egui::Panel::top("status").show(ui, |ui| self.status_bar(ui));
         if !self.session.store().alerts.is_empty() {
             egui::Panel::top("alerts")
@@ -558,9 +606,13 @@ impl GroundApp {
         let mut decision = None;
         let modal = egui::Modal::new(egui::Id::unique("confirm_hazard")).show(ui.ctx(), |ui| {
             ui.set_max_width(360.0);
-            ui.heading(egui::RichText::new("Hazardous command").color(style::DANGER));
+            let heading = match p.why {
+                ConfirmWhy::Hazardous => "Hazardous command",
+                ConfirmWhy::DisplayBehind => "The display is behind the rig",
+            };
+            ui.heading(egui::RichText::new(heading).color(style::DANGER));
             ui.label(&p.what);
-            ui.label("It goes out with confirm: true.");
+            ui.label("Confirm sends it; Cancel leaves the rig as it is.");
             ui.horizontal(|ui| {
                 let c = ui.add(egui::Button::new(egui::RichText::new("Confirm").strong()).fill(style::DANGER_FILL));
                 if self.track("confirm", c).clicked() {
@@ -579,12 +631,19 @@ impl GroundApp {
         match decision {
             Some(true) => {
                 self.pending = None;
-                self.command(p.command);
+                // Confirmed: it goes out as it is (no second question).
+                self.session.command(p.command);
             }
             Some(false) => self.pending = None,
             None => {}
         }
     }
+}
+
+/// Commands that must never wait for a question: they make the rig safer whatever it does now.
+fn never_waits(c: &Command) -> bool {
+    use shared::mode::Mode;
+    matches!(c, Command::SetMode { mode: Mode::Safe, .. } | Command::StopMoi)
 }
 
 impl eframe::App for GroundApp {

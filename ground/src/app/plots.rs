@@ -129,7 +129,19 @@ impl GroundApp {
             };
             ui.label(RichText::new(what).color(egui::Color32::BLACK).background_color(style::WARN).strong());
         } else {
-            ui.label(RichText::new("LIVE").color(style::OK).strong());
+            // The same word as the top bar: live only while the rig is there and the display
+            // keeps up with it.
+            let lost =
+                self.session.store().latest.as_ref().is_some_and(|t| t.rig.state == shared::telemetry::RigState::Lost);
+            let age = self.live_age();
+            if lost {
+                ui.label(RichText::new("RIG LOST: last values, not live").color(style::DANGER).strong());
+            } else if age.stale {
+                let behind = super::liveness::lag_words(age.behind_s.unwrap_or(0.0));
+                ui.label(RichText::new(format!("{behind} BEHIND THE RIG")).color(style::DANGER).strong());
+            } else {
+                ui.label(RichText::new("LIVE").color(style::OK).strong());
+            }
         }
         if self.plot.model {
             self.model_summary(ui);

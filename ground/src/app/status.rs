@@ -88,7 +88,27 @@ impl GroundApp {
                 ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
                 ui.label(format!("t {:.2} s", t.t_s));
             } else if let Some(t) = self.session.store().latest.as_ref() {
-                ui.label(RichText::new("LIVE").color(style::OK).strong());
+                let age = self.live_age();
+                if age.stale {
+                    let behind = super::liveness::lag_words(age.behind_s.unwrap_or(0.0));
+                    let r = ui
+                        .label(
+                            RichText::new(format!(" DISPLAY {behind} BEHIND THE RIG "))
+                                .color(egui::Color32::WHITE)
+                                .background_color(style::DANGER)
+                                .strong(),
+                        )
+                        .on_hover_text(format!(
+                            "the newest frame drawn is {} old by this computer's clock and the screen is redrawn \
+                             every {} or so: this computer is too busy to keep up. Commands ask first while this shows. \
+                             (If this computer's clock is ahead of the platform's, the lag is the clocks' difference.)",
+                            super::liveness::lag_words(age.lag_s.unwrap_or(0.0)),
+                            super::liveness::lag_words((age.behind_s.unwrap_or(0.0) - age.lag_s.unwrap_or(0.0)).max(0.0)),
+                        ));
+                    self.rects.push(("display_behind".to_string(), r.rect));
+                } else {
+                    ui.label(RichText::new("LIVE").color(style::OK).strong());
+                }
                 let r = ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
                 self.rects.push(("live_mode".to_string(), r.rect));
                 ui.label(format!("t {:.2} s", t.t_s));

@@ -328,3 +328,44 @@ fn reports_panel_lists_diagnosis_reports_with_links() {
     println!("report row shown with {links} Open link(s)");
     assert_eq!(links, 1, "one Open link, for the report (no sessions listed)");
 }
+
+/// The clock of the stale-display test [Unix s]: 12.3 s after the frames' wall time.
+fn twelve_seconds_later() -> f64 {
+    STAMP_S + 12.3
+}
+const STAMP_S: f64 = 1.8e9;
+
+#[test]
+fn a_display_behind_the_rig_says_so_and_commands_ask_first() {
+    let mut app = fed_app(40).with_clock(twelve_seconds_later);
+    let mut f = frame(40);
+    f.timing.wall_unix_ns = (STAMP_S * 1e9) as u64;
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let age = h.state().live_age();
+    println!("display age: {age:?}");
+    assert!(age.stale && (age.lag_s.unwrap_or(0.0) - 12.3).abs() < 1e-3);
+    let behind = h.query_all_by_label_contains("BEHIND THE RIG").count();
+    println!("\"BEHIND THE RIG\" shown {behind}× (the top bar and the plots' header)");
+    assert_eq!(behind, 2);
+    let live = h.query_all_by_label("LIVE").count();
+    println!("LIVE shown {live}× while 12 s behind");
+    assert_eq!(live, 0, "neither the top bar nor the plots say LIVE");
+    h.get_by_label("RW").click();
+    h.run();
+    let pending = h.state().pending_confirmation().cloned();
+    println!("RW while behind: sent {:?}, pending {pending:?}", commands(h.state()));
+    assert!(commands(h.state()).is_empty(), "nothing sent before the operator confirms");
+    assert_eq!(pending.as_ref().map(|p| p.why), Some(ground::app::ConfirmWhy::DisplayBehind));
+    h.get_by_label_contains("The display is behind the rig");
+    h.get_by_label("Confirm").click();
+    h.run();
+    assert_eq!(commands(h.state()), vec![(1, Command::SetMode { mode: Mode::Rw, confirm: false })]);
+    // Safe never waits.
+    h.get_by_label("Safe").click();
+    h.run();
+    println!("Safe while behind: {:?}", commands(h.state()));
+    assert_eq!(commands(h.state()).len(), 2);
+    assert!(h.state().pending_confirmation().is_none());
+}

@@ -122,8 +122,9 @@ fn a_lost_rig_is_shown_as_lost_not_live_and_the_rig_is_named() {
     let lost = h.query_all_by_label_contains("RIG LOST").count();
     let live = h.query_all_by_label("LIVE").count();
     let named = h.query_all_by_label_contains("rig simulated").count();
-    println!("RIG LOST shown {lost}×, LIVE {live}× (the plots' own header aside), the rig named {named}×");
-    assert_eq!(lost, 1);
+    println!("RIG LOST shown {lost}× (the top bar and the plots' header), LIVE {live}×, the rig named {named}×");
+    assert_eq!(lost, 2);
+    assert_eq!(live, 0);
     assert_eq!(named, 1);
     // The frame after it from a rig that answers again: LIVE once more.
     let mut app = fed_app(100);
@@ -133,5 +134,5 @@ fn a_lost_rig_is_shown_as_lost_not_live_and_the_rig_is_named() {
     assert_eq!(h.query_all_by_label_contains("RIG LOST").count(), 0);
     let live_connected = h.query_all_by_label("LIVE").count();
     println!("LIVE with the rig answering: {live_connected}×");
-    assert_eq!(live_connected, live + 1, "the top bar says LIVE only while the rig answers");
+    assert_eq!(live_connected, 2, "the top bar and the plots say LIVE only while the rig answers");
 }
