@@ -13,8 +13,11 @@ mkdir -p target/web
 wasm-bindgen --target web --no-typescript --remove-name-section --out-dir target/web --out-name ground \
   "${CARGO_TARGET_DIR:-target}/wasm32-unknown-unknown/wasm/ground.wasm"
 cp assets/web/index.html target/web/index.html
-# Pre-compressed copies: `platform serve --web` sends them to browsers that accept gzip
-# (tower-http ServeDir::precompressed_gzip), so the 6 MB wasm goes over the wire as ~2 MB.
-gzip -9 -k -f target/web/ground_bg.wasm target/web/ground.js target/web/index.html
-echo "web bundle: $(du -b target/web/ground_bg.wasm | cut -f1) bytes, $(du -b target/web/ground_bg.wasm.gz | cut -f1) gzip"
+# Pre-compressed copies: `platform serve --web` sends the brotli one to browsers that accept it
+# (every current one, over http://localhost too), else the gzip one (tower-http ServeDir's
+# precompressed_br / precompressed_gzip): the 8.2 MB wasm goes over the wire as 1.8 MB.
+files=(target/web/ground_bg.wasm target/web/ground.js target/web/index.html)
+gzip -9 -k -f "${files[@]}"
+for f in "${files[@]}"; do brotli -q 11 -k -f "$f" -o "$f.br"; done
+echo "web bundle: $(du -b target/web/ground_bg.wasm | cut -f1) bytes, $(du -b target/web/ground_bg.wasm.gz | cut -f1) gzip, $(du -b target/web/ground_bg.wasm.br | cut -f1) brotli"
 

@@ -1,8 +1,8 @@
 # Sourced by run.sh, test.sh and build-web.sh: installs what the build and the tests need, each
 # into a place this project controls or through the system's package manager, saying what it does.
 
-# The wasm32 target (rustup) and wasm-bindgen-cli at the wasm-bindgen version in Cargo.lock, the
-# latter into .tools/ (cargo install --root, once). It is built in the dev profile (--debug): on
+# The wasm32 target (rustup), wasm-bindgen-cli at the wasm-bindgen version in Cargo.lock (into
+# .tools/, cargo install --root, once) and Debian's brotli. It is built in the dev profile (--debug): on
 # 2 cores that takes 1.6 min against ~5 for a release build, and the debug binary still processes
 # the 8 MB bundle in ~4 s (the output does not depend on how the tool was compiled).
 provision_wasm_tools() {
@@ -18,6 +18,10 @@ provision_wasm_tools() {
     echo "== installing wasm-bindgen-cli $want into .tools/ (found: ${have:-none}; cargo install --debug, about 2 minutes on 2 cores, once)"
     cargo install wasm-bindgen-cli --version "$want" --debug --root "$PWD/.tools"
   fi
+  # Brotli for the bundle's pre-compressed copies (8.2 MB of wasm: 2.4 MB gzip, 1.8 MB brotli).
+  local missing=()
+  command -v brotli >/dev/null 2>&1 || missing+=(brotli)
+  apt_install_missing "${missing[@]}"
 }
 
 # Debian packages the tests need: Mesa's lavapipe (software Vulkan for the wgpu tests), Chromium

@@ -384,6 +384,7 @@ fn session_files_stream_with_ranges_etags_and_a_download_limit() {
     std::fs::create_dir_all(&web).expect("web");
     std::fs::write(web.join("index.html"), "<!doctype html><title>ground</title>").expect("index");
     std::fs::write(web.join("index.html.gz"), b"\x1f\x8bnot-really-gzip").expect("gz");
+    std::fs::write(web.join("index.html.br"), b"not-really-brotli").expect("br");
     let web_arg = web.to_string_lossy().to_string();
     let p = start_with(dir, &["--web", &web_arg]);
 
@@ -421,6 +422,11 @@ fn session_files_stream_with_ranges_etags_and_a_download_limit() {
     println!("/ with gzip: {status}, content-encoding {:?}", header(&h, "content-encoding"));
     assert!(status.contains("200") && header(&h, "content-encoding") == Some("gzip"), "{status}");
     assert!(body.starts_with(b"\x1f\x8b"));
+    // A browser's usual header: brotli first.
+    let (status, h, body) = http(p.port, "GET", "/", &["Accept-Encoding: gzip, deflate, br, zstd"]);
+    println!("/ with br: {status}, content-encoding {:?}", header(&h, "content-encoding"));
+    assert!(status.contains("200") && header(&h, "content-encoding") == Some("br"), "{status}");
+    assert!(body.starts_with(b"not-really-brotli"));
     let (status, _, body) = http(p.port, "GET", "/", &[]);
     assert!(status.contains("200") && body.starts_with(b"<!doctype html>"), "{status}");
 

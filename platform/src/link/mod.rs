@@ -395,9 +395,9 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
             .route("/reports/{name}/{file}", get(report_file))
             .route("/favicon.ico", get(favicon));
         // The ground station's files from `--web DIR` (no path outside it: ServeDir refuses `..`),
-        // gzip-compressed copies to browsers that take them.
+        // the brotli or gzip copies (scripts/build-web.sh) to browsers that take them.
         let app = match web_dir {
-            Some(dir) => app.fallback_service(tower_http::services::ServeDir::new(dir).precompressed_gzip()),
+            Some(dir) => app.fallback_service(tower_http::services::ServeDir::new(dir).precompressed_br().precompressed_gzip()),
             None => app.route("/", get(no_web_bundle)).route("/{*path}", get(no_web_bundle)),
         }
         .with_state(state);
