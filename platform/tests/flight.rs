@@ -293,3 +293,63 @@ fn replay_reproduces_the_recorded_session_bit_for_bit() {
     assert!(r.telemetry_mismatches > r.telemetry_compared / 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A platform at its stop after a tilt trip (the centre of mass 3× further off sideways than the
+/// nominal rig's: its Idle equilibrium is 23°, so it swings between the trip level and the 30°
+/// stop): every mode is refused while the tilt interlock holds; one `recover` rights it in RW
+/// with the interlock relaxed, re-arms the interlock below `recover_rearm_deg`, and leaves it
+/// level in RW.
+#[test]
+fn recover_rights_a_platform_resting_on_its_stop() {
+    let exp = experiment(
+        r#"name = "recover"
+           duration_s = 60.0
+           cm_offset_m = [0.00003, -0.00003, 0.0001]
+           [initial]
+           euler_deg = [28.5, -9.0, 30.0]
+           gimbal_deg = [90.0, 90.0, 90.0, 90.0]
+           [[at]]
+           t_s = 2.0
+           do = { command = "set_mode", mode = "rw" }
+           [[at]]
+           t_s = 3.0
+           do = { command = "recover" }"#,
+    );
+    let flight = FlightConfig::default_flight();
+    let (mut stop_before, mut min_before, mut max_after, mut yaw_at_recover, mut last) =
+        (false, f64::INFINITY, 0.0f64, None, None);
+    let s = run_observed(&exp, |t| {
+        if t.t_s < 3.0 {
+            stop_before |= t.truth.is_some_and(|x| x.bearing_stop);
+            min_before = min_before.min(true_tilt_deg(t));
+        }
+        if t.t_s >= 3.0 && yaw_at_recover.is_none() {
+            yaw_at_recover = Some(t.attitude.euler_rad[2].to_degrees());
+        }
+        if t.t_s > 40.0 {
+            max_after = max_after.max(true_tilt_deg(t));
+        }
+        last = Some(*t);
+    });
+    print_events(&s);
+    let refused = s.events.iter().find(|e| e.kind == EventKind::TransitionRefused).map(|e| e.message.clone());
+    assert!(refused.as_deref().is_some_and(|m| m.contains("Tilt")), "rw refused on the stop: {refused:?}");
+    let done = s.events.iter().find(|e| e.message.starts_with("recover done")).map(|e| e.t_s);
+    let last = last.expect("frames");
+    let yaw = last.attitude.euler_rad[2].to_degrees();
+    println!(
+        "before recover: tilt at least {min_before:.1}°, touching the stop {stop_before}; recover done at {done:?} s (re-arm below {}°); tilt 40-60 s at most {max_after:.2}°; \
+         final mode {}, recovering {}, yaw {yaw:.1}° (at recover {:.1}°)",
+        flight.interlocks.recover_rearm_deg,
+        last.mode.name(),
+        last.health.recovering,
+        yaw_at_recover.unwrap_or(f64::NAN)
+    );
+    assert!(min_before > flight.interlocks.tilt_trip_deg, "beyond the trip level until recover");
+    assert!(done.is_some_and(|t| t - 3.0 < flight.interlocks.recover_timeout_s), "recover done in time");
+    assert_eq!(last.mode, Mode::Rw);
+    assert!(!last.health.recovering, "the interlock is armed again");
+    assert!(max_after < 3.0, "level in RW");
+    assert!((yaw - yaw_at_recover.unwrap_or(f64::NAN)).abs() < 5.0, "at the yaw it had");
+    assert!(!s.events.iter().any(|e| e.kind == EventKind::InterlockTrip && e.t_s > 3.0), "no trip after recover");
+}

@@ -910,3 +910,60 @@ fn a_shadow_that_cannot_be_recomputed_is_explained() {
     assert!(reason.contains("could not be recomputed") && reason.contains("flight configuration"), "{reason}");
     c.until(10.0, "replayed telemetry all the same", |v| v["type"] == "telemetry" && v["replay"] == true);
 }
+
+/// A trip and the way back over the link, from a fresh `platform serve`: a rig whose centre of
+/// mass is 3× further off sideways than the nominal one's, started at 28° near its stop, so
+/// that RW is refused (the tilt interlock holds); the hello names the trip level and the
+/// re-arm level; one `recover` rights it, the event says when the interlock is armed again,
+/// and the platform flies level in RW.
+#[test]
+fn recover_over_the_link_rights_a_tripped_platform() {
+    let dir = tmp("recover");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    std::fs::write(
+        dir.join("rig.toml"),
+        "extends = \"nominal\"\n[platform]\ncm_offset_m = [0.00003, -0.00003, 0.0001]\n",
+    )
+    .expect("rig.toml");
+    let rig = dir.join("rig.toml").to_string_lossy().into_owned();
+    let p = start_with(dir, &["--rig", &rig, "--tilt-deg", "27.5", "-9"]);
+    let mut c = Client::connect(&p);
+    let hello = c.of_type(5.0, "hello");
+    c.operator(&p);
+    let (trip, rearm) = (hello["platform"]["tilt_trip_deg"].clone(), hello["platform"]["recover_rearm_deg"].clone());
+    println!("hello: tilt trip {trip}°, re-arm {rearm}°, stops {}°", hello["platform"]["tilt_limit_deg"]);
+    assert_eq!((trip.as_f64(), rearm.as_f64()), (Some(25.0), Some(20.0)));
+    c.send(json!({"type": "command", "id": 1, "command": {"command": "set_mode", "mode": "rw"}}));
+    let refused = c.ack(1, "rejected");
+    println!("rw: {}", refused["reason"]);
+    assert!(refused["reason"].as_str().unwrap_or_default().contains("Tilt"));
+    c.send(json!({"type": "command", "id": 2, "command": {"command": "recover"}}));
+    c.ack(2, "accepted");
+    let done = c.until(60.0, "recover done", |v| {
+        v["type"] == "event" && v["event"]["message"].as_str().is_some_and(|m| m.starts_with("recover done"))
+    });
+    println!("{}", done["event"]["message"]);
+    // The operator's heartbeat keeps the link watchdog quiet while the platform levels.
+    let mut level = None;
+    for _ in 0..30 {
+        c.send(json!({"type": "heartbeat"}));
+        level = c.try_until(1.0, |v| {
+            v["type"] == "telemetry"
+                && v["frame"]["mode"] == "rw"
+                && v["frame"]["health"]["tilt_rad"].as_f64().is_some_and(|a| a.to_degrees() < 5.0)
+        });
+        if level.is_some() {
+            break;
+        }
+    }
+    let t = level
+        .unwrap_or_else(|| panic!("not level in rw within 30 s: {:?}", c.of_type(5.0, "telemetry")["frame"]["mode"]));
+    println!(
+        "at t = {} s: mode {}, tilt {:.2}°, recovering {}",
+        t["frame"]["t_s"],
+        t["frame"]["mode"],
+        t["frame"]["health"]["tilt_rad"].as_f64().unwrap_or(f64::NAN).to_degrees(),
+        t["frame"]["health"]["recovering"]
+    );
+    assert_eq!(t["frame"]["health"]["recovering"], false);
+}

@@ -115,6 +115,11 @@ pub enum Command {
     SetAutoDump {
         enabled: bool,
     },
+    /// Right the platform after a tilt trip: RW mode with a level attitude target (the yaw it
+    /// has), the tilt interlock relaxed for this manoeuvre only, re-armed by itself once the
+    /// tilt is back below `[interlocks] recover_rearm_deg` (and the platform sent to Safe if it
+    /// is not back within `recover_timeout_s`). Refused while another interlock holds.
+    Recover,
 }
 
 impl Command {
@@ -135,6 +140,7 @@ impl Command {
             Command::CancelSequence => "cancel_sequence",
             Command::MomentumDump { .. } => "momentum_dump",
             Command::SetAutoDump { .. } => "set_auto_dump",
+            Command::Recover => "recover",
         }
     }
 }

@@ -69,6 +69,10 @@ pub struct Health {
     pub dmu_lost_frames: u64,
     /// CMG singularity measure m = sqrt(det(B Bᵀ)) (CMG/VSCMG modes).
     pub singularity_measure: f64,
+    /// A `recover` manoeuvre is under way: RW levels the platform with the tilt interlock
+    /// relaxed until it is back below the re-arm level.
+    #[serde(default)]
+    pub recovering: bool,
 }
 
 /// Loop timing of the executive.

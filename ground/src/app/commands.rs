@@ -120,7 +120,7 @@ impl GroundApp {
                 .color(style::DIM)
                 .small(),
         );
-        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_limit_deg);
+        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_trip());
         let tilt = t.health.tilt_rad.to_degrees();
         ui.horizontal(|ui| {
             let text = match limit {
@@ -275,6 +275,8 @@ impl GroundApp {
             ui.label(
                 RichText::new("SAFE NOW and ABORT act on the live rig during the replay").color(style::WARN).small(),
             );
+        } else {
+            self.trip_guidance(ui);
         }
         ui.horizontal(|ui| {
             let b = ui.add(egui::Button::new(RichText::new("SAFE NOW").strong()).fill(style::DANGER_FILL));
@@ -287,6 +289,52 @@ impl GroundApp {
             {
                 self.command(Command::Abort);
             }
+        });
+    }
+
+    /// After a trip, what happened and the way back: a platform tilted beyond the trip level
+    /// refuses every mode until it is level, and `recover` is the one action that levels it.
+    fn trip_guidance(&mut self, ui: &mut Ui) {
+        let Some(t) = self.session.store().latest.as_ref() else { return };
+        let (mode, h) = (t.mode, t.health);
+        let (trip, rearm) = match self.session.store().platform.as_ref() {
+            Some(p) => (p.tilt_trip(), p.recover_rearm_deg),
+            None => return,
+        };
+        let tilt = h.tilt_rad.to_degrees();
+        if h.recovering {
+            ui.label(
+                RichText::new(format!(
+                    "Recovering: RW levels the platform from {tilt:.1}°; the tilt interlock is armed again below {rearm:.0}°."
+                ))
+                .color(style::WARN),
+            );
+            return;
+        }
+        if !(h.tilt_interlock && matches!(mode, Mode::Idle | Mode::Safe | Mode::Rw)) {
+            return;
+        }
+        let overridden = h.overridden[shared::rig::Interlock::Tilt.index()];
+        if overridden {
+            return;
+        }
+        ui.label(
+            RichText::new(format!(
+                "The platform is tilted {tilt:.1}°, beyond the {trip:.0}° tilt interlock: every mode is refused until it is level."
+            ))
+            .color(style::DANGER),
+        );
+        ui.horizontal_wrapped(|ui| {
+            let b = ui.add(egui::Button::new(RichText::new("Recover").strong()).fill(style::WARN_FILL)).on_hover_text(
+                format!(
+                    "RW mode levels the platform (at the yaw it has) with the tilt interlock relaxed until it is below {rearm:.0}°, \
+                     then holds it level in RW; the platform goes to Safe if that takes over a minute"
+                ),
+            );
+            if self.track("recover", b).clicked() {
+                self.command(Command::Recover);
+            }
+            ui.label(RichText::new(format!("rights it in RW, then re-arms the interlock below {rearm:.0}°")).small());
         });
     }
 
@@ -363,7 +411,7 @@ impl GroundApp {
                 num_field(ui, n, &mut self.forms.target_deg[k]);
             }
         });
-        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_limit_deg);
+        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_trip());
         let parsed = checks::parse3(["φ", "θ", "ψ"], &self.forms.target_deg);
         let hint = match (&parsed, limit) {
             (Ok(e), Some(l)) => {

@@ -157,7 +157,7 @@ impl GroundApp {
     fn interlock_badges(&self, ui: &mut egui::Ui) {
         let Some(t) = self.session.store().latest.as_ref() else { return };
         let h = &t.health;
-        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_limit_deg);
+        let limit = self.session.store().platform.as_ref().map(|p| p.tilt_trip());
         ui.label(RichText::new("interlocks:").color(style::DIM));
         for i in Interlock::ALL {
             let over = h.overridden[i.index()];

@@ -9,6 +9,8 @@ pub const OK: Color32 = Color32::from_rgb(90, 200, 110);
 pub const WARN: Color32 = Color32::from_rgb(230, 180, 60);
 pub const DANGER: Color32 = Color32::from_rgb(235, 80, 70);
 pub const DANGER_FILL: Color32 = Color32::from_rgb(120, 30, 25);
+/// Fill of a button that acts now but is not an emergency stop (Recover).
+pub const WARN_FILL: Color32 = Color32::from_rgb(110, 80, 20);
 pub const OVERRIDE: Color32 = Color32::from_rgb(240, 130, 40);
 pub const INFO: Color32 = Color32::from_rgb(120, 170, 230);
 pub const DIM: Color32 = Color32::from_rgb(150, 150, 150);

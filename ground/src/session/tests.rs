@@ -18,6 +18,8 @@ fn hello(role: Role, authority: Option<&str>) -> ServerMessage {
             hardware: "simulated".into(),
             modes: Mode::ALL.to_vec(),
             tilt_limit_deg: 25.0,
+            tilt_trip_deg: 25.0,
+            recover_rearm_deg: 20.0,
             gimbal_lock_angle_deg: 90.0,
             lamp_direction_inertial: [1.0, 0.0, 0.0],
         },

@@ -369,3 +369,35 @@ fn a_display_behind_the_rig_says_so_and_commands_ask_first() {
     assert_eq!(commands(h.state()).len(), 2);
     assert!(h.state().pending_confirmation().is_none());
 }
+
+#[test]
+fn after_a_tilt_trip_the_mode_panel_says_why_and_offers_recover() {
+    let mut app = fed_app(40);
+    let mut f = frame(40);
+    f.mode = Mode::Safe;
+    f.health.tilt_rad = 27.9f64.to_radians();
+    f.health.tilt_interlock = true;
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let why = text_of(&h.get_by_label_contains("beyond the 25° tilt interlock"));
+    println!("shown: {why}");
+    let tilt_limits: Vec<String> = h.query_all_by_label_contains("30°").map(|n| text_of(&n)).collect();
+    println!("labels naming the 30° stops: {tilt_limits:?}");
+    assert!(tilt_limits.is_empty(), "one tilt limit on screen: the trip level");
+    h.get_by_label("Recover").click();
+    h.run();
+    println!("sent: {:?}", commands(h.state()));
+    assert_eq!(commands(h.state()), vec![(1, Command::Recover)]);
+    // While it recovers the panel says so, and offers nothing more.
+    let mut app = fed_app(40);
+    let mut f = frame(41);
+    f.health.tilt_rad = 22.0f64.to_radians();
+    f.health.recovering = true;
+    app.apply(ServerMessage::Telemetry { replay: false, frame: Box::new(f) });
+    let mut h = harness(app);
+    h.run();
+    let shown = text_of(&h.get_by_label_contains("Recovering"));
+    println!("recovering: {shown}");
+    assert_eq!(h.query_all_by_label("Recover").count(), 0);
+}

@@ -87,6 +87,7 @@ pub(crate) fn synthetic_telemetry(tick: u64) -> Telemetry {
             dmu_stale_frames: tick / 20_000,
             dmu_lost_frames: tick / 30_000,
             singularity_measure: 0.5 + 0.4 * n(160),
+            recovering: false,
         },
         timing: LoopTiming {
             tick_s: 1e-4 * (1.0 + n(170)),

@@ -159,6 +159,7 @@ impl FlightSoftware {
         let x = ModeInputs {
             t_s: m.t_s,
             tilt_rad,
+            yaw_rad: shared::attitude::euler_from_quat(&sol.q).psi,
             wheel_speed_rad_s: m.wheel_speed_rad_s,
             gamma_rad: m.gimbal_angle_rad,
             gamma_dot_rad_s: m.gimbal_rate_rad_s,

@@ -42,6 +42,10 @@ pub struct InterlocksConfig {
     pub gimbal_travel_trip_deg: f64,
     /// Supply pressure below this in thruster mode [psi].
     pub low_supply_psi: f64,
+    /// `recover`: the tilt interlock is re-armed once the tilt is back below this [deg].
+    pub recover_rearm_deg: f64,
+    /// `recover`: Safe if the tilt is not back below `recover_rearm_deg` within this [s].
+    pub recover_timeout_s: f64,
 }
 
 impl ModesConfig {
@@ -68,7 +72,16 @@ impl InterlocksConfig {
         positive("interlocks.tilt_trip_deg", self.tilt_trip_deg)?;
         positive("interlocks.wheel_overspeed_rpm", self.wheel_overspeed_rpm)?;
         positive("interlocks.gimbal_travel_trip_deg", self.gimbal_travel_trip_deg)?;
-        positive("interlocks.low_supply_psi", self.low_supply_psi)
+        positive("interlocks.low_supply_psi", self.low_supply_psi)?;
+        positive("interlocks.recover_timeout_s", self.recover_timeout_s)?;
+        if !(self.recover_rearm_deg > 0.0 && self.recover_rearm_deg < self.tilt_trip_deg) {
+            return Err(invalid!(
+                "interlocks.recover_rearm_deg must be above 0 and below tilt_trip_deg ({}°), got {}",
+                self.tilt_trip_deg,
+                self.recover_rearm_deg
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -77,6 +90,8 @@ impl InterlocksConfig {
 pub struct ModeInputs {
     pub t_s: f64,
     pub tilt_rad: f64,
+    /// Estimated yaw (Eq. 6's ψ) [rad]: where `recover` levels the platform to.
+    pub yaw_rad: f64,
     pub wheel_speed_rad_s: [f64; N_UNITS],
     pub gamma_rad: [f64; N_UNITS],
     pub gamma_dot_rad_s: [f64; N_UNITS],
@@ -94,6 +109,9 @@ pub struct ModeManager {
     overridden: [bool; 4],
     /// Which interlock conditions hold now (for telemetry).
     active: [bool; 4],
+    /// A `recover` manoeuvre under way: the rig time it started [s]. The tilt interlock is
+    /// relaxed while it is.
+    recovering_since: Option<f64>,
 }
 
 impl ModeManager {
@@ -104,6 +122,7 @@ impl ModeManager {
             interlocks: interlocks.clone(),
             overridden: [false; 4],
             active: [false; 4],
+            recovering_since: None,
         }
     }
 
@@ -116,6 +135,45 @@ impl ModeManager {
     pub fn overridden(&self) -> [bool; 4] {
         self.overridden
     }
+    /// Whether a `recover` manoeuvre is under way (the tilt interlock relaxed).
+    pub fn is_recovering(&self) -> bool {
+        self.recovering_since.is_some()
+    }
+
+    /// Starts `recover`: RW with the tilt interlock relaxed until the tilt is back below
+    /// `recover_rearm_deg`. Refused while another interlock holds (and not overridden), and from
+    /// modes other than Idle, Safe and RW (they have their own way back to level).
+    pub fn recover(&mut self, x: &ModeInputs) -> Result<Event, String> {
+        let from = self.mode;
+        if !matches!(from, Mode::Idle | Mode::Safe | Mode::Rw) {
+            return Err(format!("recover starts from idle, safe or rw mode (now {}): go to rw first", from.name()));
+        }
+        let c = self.conditions(Mode::Rw, x);
+        for il in Interlock::ALL {
+            if il == Interlock::Tilt {
+                continue;
+            }
+            if let Some(why) = &c[il.index()]
+                && !self.overridden[il.index()]
+            {
+                return Err(format!("recover refused: interlock {il:?} holds ({why})"));
+            }
+        }
+        let tilt_deg = x.tilt_rad / DEG_TO_RAD;
+        self.mode = Mode::Rw;
+        self.recovering_since = Some(x.t_s);
+        Ok(Event {
+            t_s: x.t_s,
+            kind: EventKind::ModeChange,
+            message: format!(
+                "recover: mode {} -> rw, levelling from {tilt_deg:.1}° with the tilt interlock relaxed until the tilt is below {:.1}° (at most {:.0} s)",
+                from.name(),
+                self.interlocks.recover_rearm_deg,
+                self.interlocks.recover_timeout_s
+            ),
+        })
+    }
+
     /// Whether `il`'s condition held at the last check (overridden or not).
     pub fn is_tripped(&self, il: Interlock) -> bool {
         self.active[il.index()]
@@ -224,16 +282,52 @@ impl ModeManager {
         Ok(Event { t_s: x.t_s, kind: EventKind::ModeChange, message: format!("mode {} -> {}", from.name(), to.name()) })
     }
 
-    /// Checks the interlocks; a trip in an active mode goes to Safe and returns the event.
+    /// Checks the interlocks; a trip in an active mode goes to Safe and returns the event. A
+    /// `recover` ends here: re-armed once level enough, Safe when it takes too long, and
+    /// abandoned (re-armed) when the mode is no longer RW.
     pub fn check(&mut self, x: &ModeInputs) -> Option<Event> {
         let c = self.conditions(self.mode, x);
         for il in Interlock::ALL {
             self.active[il.index()] = c[il.index()].is_some();
         }
+        if let Some(t0) = self.recovering_since {
+            let il = &self.interlocks;
+            if self.mode != Mode::Rw {
+                self.recovering_since = None;
+            } else if x.tilt_rad < il.recover_rearm_deg * DEG_TO_RAD {
+                self.recovering_since = None;
+                return Some(Event {
+                    t_s: x.t_s,
+                    kind: EventKind::InterlockOverride,
+                    message: format!(
+                        "recover done in {:.1} s: tilt {:.1}°, below {:.1}°; the tilt interlock is armed again (rw holds level)",
+                        x.t_s - t0,
+                        x.tilt_rad / DEG_TO_RAD,
+                        il.recover_rearm_deg
+                    ),
+                });
+            } else if x.t_s - t0 > il.recover_timeout_s {
+                self.recovering_since = None;
+                self.mode = Mode::Safe;
+                return Some(Event {
+                    t_s: x.t_s,
+                    kind: EventKind::InterlockTrip,
+                    message: format!(
+                        "recover failed: tilt still {:.1}° after {:.0} s (re-arm below {:.1}°); now safe",
+                        x.tilt_rad / DEG_TO_RAD,
+                        il.recover_timeout_s,
+                        il.recover_rearm_deg
+                    ),
+                });
+            }
+        }
         if !self.mode.is_active() {
             return None;
         }
         for il in Interlock::ALL {
+            if il == Interlock::Tilt && self.recovering_since.is_some() {
+                continue;
+            }
             if let Some(why) = &c[il.index()]
                 && !self.overridden[il.index()]
             {

@@ -272,6 +272,8 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         hardware: described.to_string(),
         modes: Mode::ALL.to_vec(),
         tilt_limit_deg: opts.flight.nominal_rig.tilt_limit_deg,
+        tilt_trip_deg: opts.flight.interlocks.tilt_trip_deg,
+        recover_rearm_deg: opts.flight.interlocks.recover_rearm_deg,
         gimbal_lock_angle_deg: opts.flight.modes.rw_lock_angle_deg,
         lamp_direction_inertial: opts.flight.nominal_rig.lamp_direction_inertial,
     };
@@ -397,7 +399,9 @@ pub fn serve(opts: ServeOptions) -> Result<()> {
         // The ground station's files from `--web DIR` (no path outside it: ServeDir refuses `..`),
         // the brotli or gzip copies (scripts/build-web.sh) to browsers that take them.
         let app = match web_dir {
-            Some(dir) => app.fallback_service(tower_http::services::ServeDir::new(dir).precompressed_br().precompressed_gzip()),
+            Some(dir) => {
+                app.fallback_service(tower_http::services::ServeDir::new(dir).precompressed_br().precompressed_gzip())
+            }
             None => app.route("/", get(no_web_bundle)).route("/{*path}", get(no_web_bundle)),
         }
         .with_state(state);

@@ -278,10 +278,25 @@ pub struct PlatformSummary {
     /// `simulated` or the name of the hardware driver.
     pub hardware: String,
     pub modes: Vec<Mode>,
+    /// The air bearing's stops: how far the platform can tilt [deg] (the 3-D view draws them).
     pub tilt_limit_deg: f64,
+    /// The tilt interlock's trip level [deg]: the one tilt limit the ground station shows, with
+    /// its margin (0 from platforms older than it: then `tilt_limit_deg` stands in).
+    #[serde(default)]
+    pub tilt_trip_deg: f64,
+    /// `recover` re-arms the tilt interlock below this tilt [deg] (0: not known).
+    #[serde(default)]
+    pub recover_rearm_deg: f64,
     pub gimbal_lock_angle_deg: f64,
     /// Lamp direction, inertial frame (for the 3-D view).
     pub lamp_direction_inertial: [f64; 3],
+}
+
+impl PlatformSummary {
+    /// The tilt the interlock trips at [deg] (the stops' tilt from a platform that does not say).
+    pub fn tilt_trip(&self) -> f64 {
+        if self.tilt_trip_deg > 0.0 { self.tilt_trip_deg } else { self.tilt_limit_deg }
+    }
 }
 
 /// One command in the history.

@@ -35,6 +35,7 @@ fn commands() -> Vec<Command> {
         Command::CancelSequence,
         Command::MomentumDump { confirm: true },
         Command::SetAutoDump { enabled: false },
+        Command::Recover,
     ]
 }
 
@@ -127,6 +128,7 @@ fn telemetry() -> Telemetry {
             dmu_stale_frames: 2,
             dmu_lost_frames: 1,
             singularity_measure: 0.87,
+            recovering: false,
         },
         timing: LoopTiming { tick_s: 2.9e-6, jitter_s: 1.0e-4, overruns: 0, wall_unix_ns: 0 },
         truth: Some(TruthFrame {
@@ -170,6 +172,8 @@ fn server_samples() -> Vec<ServerMessage> {
         hardware: "simulated".into(),
         modes: Mode::ALL.to_vec(),
         tilt_limit_deg: 25.0,
+        tilt_trip_deg: 25.0,
+        recover_rearm_deg: 20.0,
         gimbal_lock_angle_deg: 45.0,
         lamp_direction_inertial: [0.6, 0.0, -0.8],
     };

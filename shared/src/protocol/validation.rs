@@ -136,7 +136,8 @@ pub fn validate_command(c: &Command) -> Result<(), String> {
         | Command::Abort
         | Command::CancelSequence
         | Command::MomentumDump { .. }
-        | Command::SetAutoDump { .. } => {}
+        | Command::SetAutoDump { .. }
+        | Command::Recover => {}
     }
     Ok(())
 }

@@ -37,6 +37,8 @@ fn from_telemetry_takes_attitude_gimbals_valves_and_summary() {
         hardware: "simulated".into(),
         modes: vec![],
         tilt_limit_deg: 25.0,
+        tilt_trip_deg: 25.0,
+        recover_rearm_deg: 20.0,
         gimbal_lock_angle_deg: 90.0,
         lamp_direction_inertial: [0.0, 2.0, 0.0],
     };
@@ -59,6 +61,8 @@ fn bad_attitude_and_summary_fall_back_to_defaults() {
         hardware: "simulated".into(),
         modes: vec![],
         tilt_limit_deg: f64::NAN,
+        tilt_trip_deg: 0.0,
+        recover_rearm_deg: 0.0,
         gimbal_lock_angle_deg: 90.0,
         lamp_direction_inertial: [0.0, 0.0, 0.0],
     };

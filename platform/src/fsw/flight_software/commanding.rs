@@ -193,6 +193,15 @@ impl FlightSoftware {
                     message: format!("automatic momentum dumps {}", if *enabled { "on" } else { "off" }),
                 });
             }
+            Command::Recover => {
+                let e = self.modes.recover(x)?;
+                // Level, at the yaw it has now: the manoeuvre rights the platform, nothing else.
+                self.target_q = quat_from_euler(&Euler321 { phi: 0.0, theta: 0.0, psi: x.yaw_rad });
+                self.sequencer.cancel();
+                self.momentum.cancel();
+                self.excitation = None;
+                report.events.push(e);
+            }
             Command::Abort => {
                 self.excitation = None;
                 self.pulse = None;

@@ -75,6 +75,7 @@ impl FlightSoftware {
                 dmu_stale_frames: self.calibration.dmu_counts.stale,
                 dmu_lost_frames: self.calibration.dmu_counts.lost,
                 singularity_measure: singularity,
+                recovering: self.modes.is_recovering(),
             },
             timing,
             truth: None,
