@@ -6,4 +6,5 @@ cd "$(dirname "$0")/.."
 . scripts/provision.sh
 provision_build_tools
 ./scripts/build-web.sh
-exec cargo run --release -p platform -- serve --web target/web "$@"
+# The dev profile: fast enough for the 200 Hz loop (the tests fly it) and the build test.sh made.
+exec cargo run -p platform -- serve --web target/web "$@"

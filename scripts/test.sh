@@ -78,6 +78,9 @@ phase "browser journey"
 # Model vs rig in the browser: a gap made on purpose, Diagnose, Apply (screenshots in target/browser-model/).
 phase "Model vs rig browser journey"
 (cd tests/browser && node model.mjs)
+# The page under a CPU throttled ÷20 against a client that keeps up: behind only when it says so.
+phase "the live view under a throttled CPU (the display says when it is behind)"
+(cd tests/browser && node throttle.mjs)
 # A session opened by URL the way Foxglove does: the official TypeScript MCAP reader over Range requests.
 phase "session by URL with the official TypeScript MCAP reader"
 (cd tests/browser && node foxglove.mjs)
@@ -89,4 +92,7 @@ sleep 2
 ./target/debug/ground --headless --connect ws://127.0.0.1:18181/ws --screenshot target/headless/ground.png --size 1280x720 --wait 3
 test -s target/headless/ground.png
 wait
+phase "README commands, as written, in a fresh clone (scripts/readme-check.py)"
+python3 scripts/readme-check.py
+
 phase "tests done"

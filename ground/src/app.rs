@@ -219,6 +219,8 @@ pub struct GroundApp {
     liveness: liveness::Liveness,
     /// The wall clock [Unix s] (tests set their own).
     clock: fn() -> f64,
+    /// Fewer frames while the display cannot keep up.
+    rate: liveness::RateGovernor,
 }
 
 impl GroundApp {
@@ -270,6 +272,7 @@ impl GroundApp {
             plot_stats: Vec::new(),
             liveness: liveness::Liveness::default(),
             clock: liveness::wall_now_unix_s,
+            rate: liveness::RateGovernor::default(),
         }
     }
 
@@ -487,8 +490,10 @@ impl GroundApp {
     pub fn incoming(&mut self, inc: Incoming) {
         match inc {
             Incoming::Opened => {
-                // A new connection: the old one's replay gesture is void.
+                // A new connection: the old one's replay gesture is void, and it starts at the
+                // operator's rate.
                 self.replay = ReplayControls::default();
+                self.rate.reset();
                 self.session.incoming(Incoming::Opened, self.forms.rate_hz);
             }
             Incoming::Message(m) => self.apply(*m),
@@ -524,7 +529,14 @@ impl GroundApp {
         }
         self.rects.clear();
         let live = self.session.store().latest.as_ref().map(|t| (t.t_s, t.timing.wall_unix_ns));
-        self.liveness.on_draw((self.clock)(), live);
+        let now = (self.clock)();
+        let age = self.liveness.on_draw(now, live);
+        if self.session.is_connected()
+            && !self.session.store().replaying
+            && let Some(rate_hz) = self.rate.update(now, age.stale, self.forms.rate_hz)
+        {
+            self.send(ClientMessage::Subscribe { rate_hz });
+        }
         egui::Panel::top("status").show(ui, |ui| self.status_bar(ui));
         if !self.session.store().alerts.is_empty() {
             egui::Panel::top("alerts")

@@ -50,9 +50,11 @@ try {
   page.on("console", (m) => { if (m.type() === "error") console.log("page:", m.text()); });
   await page.goto(`http://127.0.0.1:${port}/?gl`);
   await page.waitForFunction(() => window.iacsStarted === true || window.iacsError, null, { timeout: 120000 });
-  const state = async () => { const s = JSON.parse((await page.evaluate(() => window.iacsState)) ?? "{}"); s.rig_t_s ??= s.live?.t_s; return s; };
+  const state = async () => JSON.parse((await page.evaluate(() => window.iacsState)) ?? "{}");
   const until = Date.now() + 60000;
   while (Date.now() < until && (await state()).rig_t_s == null) await sleep(200);
+  const first = await state();
+  if (first.rig_t_s == null) fail(`the page shows no live rig time within 60 s: ${JSON.stringify(first).slice(0, 600)}`);
   const cdp = await page.context().newCDPSession(page);
 
   // One sample a second: the page's rig time against the platform's, and what the page says.
@@ -71,6 +73,7 @@ try {
       if (s.stale && behind < 0.5 && s.lag_s < 0.5) falseAlarms += 1;
       rows.push({ phase: name, k, platform_t_s: platformT, page_t_s: s.rig_t_s, behind_s: behind, lag_s: s.lag_s, stale: s.stale });
     }
+    if (lags.length < secs / 3) fail(`${name}: only ${lags.length} samples of the page's rig time in ${secs} s`);
     const max = Math.max(0, ...lags);
     const stale = rows.filter((r) => r.phase === name && r.stale).length;
     figure(`${name} (CPU ÷${throttle}): page behind the platform max ${max.toFixed(2)} s over ${lags.length} samples; warning shown in ${stale}; unflagged > 1 s: ${lies}`);

@@ -199,6 +199,7 @@ impl GroundApp {
             ui.add(egui::DragValue::new(&mut self.forms.rate_hz).range(MIN_RATE_HZ..=MAX_RATE_HZ).speed(1.0))
                 .labelled_by(l.id);
             if ui.button("Set rate").clicked() {
+                self.rate.reset();
                 self.send(ClientMessage::Subscribe { rate_hz: self.forms.rate_hz });
             }
         });

@@ -4,8 +4,13 @@
 //! (`timing.wall_unix_ns`). At each draw the app asks how old the newest frame it shows is by its
 //! own wall clock, and how long the screen will keep showing it: a page drawing one frame a
 //! second shows each frame for a second, however fresh it was when drawn. Past
-//! [`STALE_AFTER_S`] the top bar says the display is behind, in red, and commands that depend on
-//! what the operator sees ask first.
+//! [`STALE_AFTER_S`] at the draw, or [`STALE_ON_SCREEN_S`] by the next one, the top bar says the
+//! display is behind, in red, and commands that depend on what the operator sees ask first.
+//!
+//! A page that stays behind asks the platform for fewer frames ([`RateGovernor`]): half the
+//! rate every few seconds it is behind, down to [`MIN_RATE_HZ`], and back up once it has kept
+//! up for a while. The platform sheds the rest (every frame still goes into the session); the
+//! plots keep every frame that arrives.
 //!
 //! It assumes the ground station's clock and the platform's agree (the same PC, or both on NTP);
 //! a ground station whose clock runs ahead shows a lag that is not there, and says so in the
@@ -14,8 +19,12 @@
 
 use std::collections::VecDeque;
 
-/// Past this age [s] the display is "behind the rig" (issue 25: ~0.5 s).
+/// Past this age at the draw [s] the display is "behind the rig" (issue 25: ~0.5 s)...
 pub const STALE_AFTER_S: f64 = 0.5;
+/// ...and past this age before the next draw [s]: a page that redraws every 0.3 s (headless
+/// Chromium on SwiftShader here) shows fresh frames for up to 0.3 s more, which is not a lag
+/// an operator steers wrongly by; one that redraws once a second is.
+pub const STALE_ON_SCREEN_S: f64 = 1.0;
 /// The span of recent draw intervals that says how long a drawn frame stays on screen [s]:
 /// long enough to cover one slow frame of a page drawing at 1 Hz, short enough that a page
 /// that has caught up stops warning within it.
@@ -62,7 +71,7 @@ impl Liveness {
                     rig_t_s: Some(rig_t_s),
                     lag_s: Some(lag),
                     behind_s: Some(behind),
-                    stale: behind > STALE_AFTER_S,
+                    stale: lag > STALE_AFTER_S || behind > STALE_ON_SCREEN_S,
                 }
             }
             Some((rig_t_s, _)) => LiveAge { rig_t_s: Some(rig_t_s), ..LiveAge::default() },
@@ -74,6 +83,60 @@ impl Liveness {
     /// The age at the last draw.
     pub fn age(&self) -> LiveAge {
         self.age
+    }
+}
+
+/// The lowest telemetry rate a page that cannot keep up falls back to [Hz].
+pub const MIN_RATE_HZ: f64 = 2.0;
+/// How long the display must stay behind before the rate halves, and stay live before it
+/// doubles back [s].
+const SLOWER_AFTER_S: f64 = 3.0;
+const FASTER_AFTER_S: f64 = 10.0;
+
+/// Lowers the telemetry rate while the display is behind, and raises it back to the one the
+/// operator chose once it keeps up.
+#[derive(Debug, Default)]
+pub struct RateGovernor {
+    /// The rate asked for now [Hz] (None: the operator's own).
+    pub lowered_hz: Option<f64>,
+    /// Since when the display has been behind / live [Unix s].
+    since: Option<(bool, f64)>,
+}
+
+impl RateGovernor {
+    /// The rate to ask for after a draw at `now` with the display `stale` or not, when the
+    /// operator chose `chosen_hz`; Some only when it changes.
+    pub fn update(&mut self, now: f64, stale: bool, chosen_hz: f64) -> Option<f64> {
+        let since = match self.since {
+            Some((s, t)) if s == stale => t,
+            _ => {
+                self.since = Some((stale, now));
+                now
+            }
+        };
+        let current = self.lowered_hz.unwrap_or(chosen_hz);
+        if stale && now - since >= SLOWER_AFTER_S && current > MIN_RATE_HZ {
+            let next = (current / 2.0).max(MIN_RATE_HZ);
+            self.lowered_hz = Some(next);
+            self.since = Some((stale, now));
+            return Some(next);
+        }
+        if !stale && now - since >= FASTER_AFTER_S && self.lowered_hz.is_some() {
+            let next = current * 2.0;
+            self.since = Some((stale, now));
+            if next >= chosen_hz {
+                self.lowered_hz = None;
+                return Some(chosen_hz);
+            }
+            self.lowered_hz = Some(next);
+            return Some(next);
+        }
+        None
+    }
+
+    /// The operator chose a rate (or a new connection started): it stands as chosen.
+    pub fn reset(&mut self) {
+        *self = RateGovernor::default();
     }
 }
 

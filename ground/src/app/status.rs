@@ -106,6 +106,9 @@ impl GroundApp {
                             super::liveness::lag_words((age.behind_s.unwrap_or(0.0) - age.lag_s.unwrap_or(0.0)).max(0.0)),
                         ));
                     self.rects.push(("display_behind".to_string(), r.rect));
+                    if let Some(hz) = self.rate.lowered_hz {
+                        ui.label(RichText::new(format!("telemetry lowered to {hz:.0} Hz to catch up")).color(style::WARN));
+                    }
                 } else {
                     ui.label(RichText::new("LIVE").color(style::OK).strong());
                 }

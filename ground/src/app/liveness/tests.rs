@@ -59,3 +59,21 @@ fn frames_without_a_wall_time_and_clocks_behind_are_not_stale() {
     assert!(!b.stale);
     assert_eq!(l.on_draw(T0 + 0.1, None), LiveAge::default());
 }
+
+#[test]
+fn a_page_that_stays_behind_asks_for_fewer_frames_then_for_its_rate_again() {
+    let mut g = RateGovernor::default();
+    let mut asked = Vec::new();
+    for k in 0..40 {
+        let now = T0 + k as f64;
+        if let Some(r) = g.update(now, k < 20, 20.0) {
+            asked.push((k, r));
+        }
+    }
+    println!("rates asked (second, Hz): {asked:?}");
+    assert_eq!(asked.first(), Some(&(3, 10.0)), "halved after 3 s behind");
+    assert!(asked.iter().any(|a| a.1 == MIN_RATE_HZ), "down to the floor");
+    assert!(asked.iter().any(|a| a.0 >= 30 && a.1 > MIN_RATE_HZ), "back up after 10 s live");
+    let mut g2 = RateGovernor::default();
+    assert!((0..100).all(|k| g2.update(T0 + k as f64, false, 20.0).is_none()), "a live page keeps its rate");
+}
