@@ -530,7 +530,7 @@ impl GroundApp {
         self.rects.clear();
         let live = self.session.store().latest.as_ref().map(|t| (t.t_s, t.timing.wall_unix_ns));
         let now = (self.clock)();
-        let age = self.liveness.on_draw(now, live);
+        let age = self.liveness.on_draw(now, live, self.rate.lowered_hz.unwrap_or(self.forms.rate_hz));
         if self.session.is_connected()
             && !self.session.store().replaying
             && let Some(rate_hz) = self.rate.update(now, age.stale, self.forms.rate_hz)

@@ -19,7 +19,8 @@
 
 use std::collections::VecDeque;
 
-/// Past this age at the draw [s] the display is "behind the rig" (issue 25: ~0.5 s)...
+/// Past this age at the draw [s], more than a frame period, the display is "behind the rig"
+/// (issue 25: ~0.5 s)...
 pub const STALE_AFTER_S: f64 = 0.5;
 /// ...and past this age before the next draw [s]: a page that redraws every 0.3 s (headless
 /// Chromium on SwiftShader here) shows fresh frames for up to 0.3 s more, which is not a lag
@@ -54,8 +55,10 @@ pub struct Liveness {
 
 impl Liveness {
     /// A draw at `now_unix_s` of the live frame from rig time `rig_t_s`, stamped `frame_unix_ns`
-    /// by the platform (0: unknown). Returns the age now shown.
-    pub fn on_draw(&mut self, now_unix_s: f64, frame: Option<(f64, u64)>) -> LiveAge {
+    /// by the platform (0: unknown), frames coming at `rate_hz`. Returns the age now shown. A
+    /// frame may be one frame period old before the next one is due: that much is not a lag.
+    pub fn on_draw(&mut self, now_unix_s: f64, frame: Option<(f64, u64)>, rate_hz: f64) -> LiveAge {
+        let period = if rate_hz.is_finite() && rate_hz > 0.0 { 1.0 / rate_hz } else { 0.0 };
         let dt = self.draws.back().map_or(0.0, |(t, _)| (now_unix_s - t).max(0.0));
         self.draws.push_back((now_unix_s, dt));
         while self.draws.front().is_some_and(|(t, _)| now_unix_s - t > INTERVAL_SPAN_S) && self.draws.len() > 2 {
@@ -71,7 +74,7 @@ impl Liveness {
                     rig_t_s: Some(rig_t_s),
                     lag_s: Some(lag),
                     behind_s: Some(behind),
-                    stale: lag > STALE_AFTER_S || behind > STALE_ON_SCREEN_S,
+                    stale: lag > STALE_AFTER_S + period || behind > STALE_ON_SCREEN_S,
                 }
             }
             Some((rig_t_s, _)) => LiveAge { rig_t_s: Some(rig_t_s), ..LiveAge::default() },
@@ -87,7 +90,7 @@ impl Liveness {
 }
 
 /// The lowest telemetry rate a page that cannot keep up falls back to [Hz].
-pub const MIN_RATE_HZ: f64 = 2.0;
+pub const MIN_RATE_HZ: f64 = 5.0;
 /// How long the display must stay behind before the rate halves, and stay live before it
 /// doubles back [s].
 const SLOWER_AFTER_S: f64 = 3.0;

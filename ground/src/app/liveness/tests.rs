@@ -13,7 +13,7 @@ fn a_page_drawing_fresh_frames_often_is_live() {
     for k in 0..60 {
         let now = T0 + k as f64 * 0.05;
         // Each frame drawn 30 ms after its tick, 20 draws a second.
-        last = l.on_draw(now, Some((k as f64 * 0.05, ns(now - 0.03))));
+        last = l.on_draw(now, Some((k as f64 * 0.05, ns(now - 0.03))), 20.0);
     }
     println!("fresh frames at 20 Hz: {last:?}");
     assert!(!last.stale);
@@ -26,7 +26,7 @@ fn fresh_frames_drawn_once_a_second_are_behind() {
     let mut last = LiveAge::default();
     for k in 0..5 {
         let now = T0 + k as f64;
-        last = l.on_draw(now, Some((k as f64, ns(now - 0.05))));
+        last = l.on_draw(now, Some((k as f64, ns(now - 0.05))), 20.0);
     }
     println!("fresh frames drawn at 1 Hz: {last:?}");
     assert!(last.stale, "each stays on screen for a second");
@@ -36,13 +36,13 @@ fn fresh_frames_drawn_once_a_second_are_behind() {
 #[test]
 fn an_old_frame_is_behind_and_a_caught_up_page_stops_warning() {
     let mut l = Liveness::default();
-    let a = l.on_draw(T0, Some((10.0, ns(T0 - 12.0))));
+    let a = l.on_draw(T0, Some((10.0, ns(T0 - 12.0))), 20.0);
     println!("a frame 12 s old: {a:?}, said as {}", lag_words(a.lag_s.unwrap_or(0.0)));
     assert!(a.stale && lag_words(a.lag_s.unwrap_or(0.0)) == "12 s");
     let mut last = a;
     for k in 1..=60 {
         let now = T0 + k as f64 * 0.05;
-        last = l.on_draw(now, Some((22.0 + k as f64 * 0.05, ns(now - 0.02))));
+        last = l.on_draw(now, Some((22.0 + k as f64 * 0.05, ns(now - 0.02))), 20.0);
     }
     println!("3 s later at 20 Hz: {last:?}");
     assert!(!last.stale);
@@ -51,13 +51,13 @@ fn an_old_frame_is_behind_and_a_caught_up_page_stops_warning() {
 #[test]
 fn frames_without_a_wall_time_and_clocks_behind_are_not_stale() {
     let mut l = Liveness::default();
-    let a = l.on_draw(T0, Some((3.0, 0)));
+    let a = l.on_draw(T0, Some((3.0, 0)), 20.0);
     assert_eq!((a.rig_t_s, a.lag_s, a.stale), (Some(3.0), None, false));
-    let b = l.on_draw(T0 + 0.05, Some((3.05, ns(T0 + 5.0))));
+    let b = l.on_draw(T0 + 0.05, Some((3.05, ns(T0 + 5.0))), 20.0);
     println!("a platform clock 5 s ahead: {b:?}");
     assert_eq!(b.lag_s, Some(0.0));
     assert!(!b.stale);
-    assert_eq!(l.on_draw(T0 + 0.1, None), LiveAge::default());
+    assert_eq!(l.on_draw(T0 + 0.1, None, 20.0), LiveAge::default());
 }
 
 #[test]
