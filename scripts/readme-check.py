@@ -12,7 +12,7 @@ Each ```sh block of the README is preceded by a directive saying how its lines a
 
 A ```sh block without a directive (or a ```bash / ```shell one) is an error. The blocks run in
 README order, in one clone of the committed HEAD (uncommitted changes are not in it), whose
-`target` is this checkout's (CARGO_TARGET_DIR too), so nothing is built from scratch; `.tools/`
+`target` is a link to this checkout's, so nothing is built from scratch; `.tools/`
 and `tests/browser/node_modules` are copied in (hard links where possible).
 
 Usage: scripts/readme-check.py [--list] [--keep] [README]
@@ -84,7 +84,10 @@ def clone(work):
     os.symlink(target, os.path.join(repo, "target"))
     copy_tree(os.path.join(ROOT, ".tools"), os.path.join(repo, ".tools"))
     copy_tree(os.path.join(ROOT, "tests/browser/node_modules"), os.path.join(repo, "tests/browser/node_modules"))
-    return repo, dict(os.environ, CARGO_TARGET_DIR=target)
+    # Cargo finds `target` through the link; no CARGO_TARGET_DIR, so that scripts that choose
+    # their own folder under it (build-web.sh: target/web-build) choose the one test.sh filled.
+    env = {k: v for k, v in os.environ.items() if k != "CARGO_TARGET_DIR"}
+    return repo, env
 
 
 def start(cmd, repo, env, log):
@@ -184,7 +187,7 @@ def main(argv):
         print("readme-check: this checkout has uncommitted changes; the clone has HEAD only (README read from here)")
     work = tempfile.mkdtemp(prefix="readme-check-")
     repo, env = clone(work)
-    print(f"readme-check: clone in {repo}, CARGO_TARGET_DIR={env['CARGO_TARGET_DIR']}", flush=True)
+    print(f"readme-check: clone in {repo}, its target/ linked to {os.path.join(ROOT, 'target')}", flush=True)
     failed, n = 0, 0
     for line, kind, opt, cmds in found:
         for cmd in cmds:

@@ -70,7 +70,9 @@ try {
       lags.push(behind);
       // A lie: more than 1 s behind and not saying so.
       if (behind > 1.0 && !s.stale) lies += 1;
-      if (s.stale && behind < 0.5 && s.lag_s < 0.5) falseAlarms += 1;
+      // A false alarm: the warning while the page keeps up. The first seconds after the CPU
+      // comes back do not count: the page still weighs its slow draws of the last 2 s.
+      if (s.stale && behind < 0.5 && s.lag_s < 0.5 && !(name === "recovered" && k < 3)) falseAlarms += 1;
       rows.push({ phase: name, k, platform_t_s: platformT, page_t_s: s.rig_t_s, behind_s: behind, lag_s: s.lag_s, stale: s.stale });
     }
     if (lags.length < secs / 3) fail(`${name}: only ${lags.length} samples of the page's rig time in ${secs} s`);

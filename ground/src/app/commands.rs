@@ -53,6 +53,9 @@ fn rpm(rad_s: f64) -> f64 {
     rad_s * 30.0 / std::f64::consts::PI
 }
 
+/// With auto dump on, a trip this close [s] means the dump has not come in time: red.
+const AUTO_DUMP_OVERDUE_S: f64 = 5.0;
+
 /// While replaying, only SAFE NOW and ABORT act (on the live rig); the rest is greyed out with
 /// this reason, as the platform would refuse it.
 const REPLAY_LOCK: &str = "replaying: only SAFE NOW and ABORT act on the live rig (back to live to command)";
@@ -145,8 +148,18 @@ impl GroundApp {
             }
         }
         ui.horizontal_wrapped(|ui| {
-            let ttt = m.time_to_trip_s.map_or("no trip in sight".to_string(), |s| format!("trip in {s:.0} s"));
-            let c = if m.time_to_trip_s.is_some_and(|s| s < 60.0) { style::DANGER } else { style::DIM };
+            // Calm while an automatic dump will come first: red only when nothing will act
+            // in time (auto dump off and under a minute, or so close a dump is overdue).
+            let ttt = match (m.time_to_trip_s, m.auto_dump) {
+                (None, _) => "no trip in sight".to_string(),
+                (Some(s), true) => format!("trip in {s:.0} s: an automatic dump comes first"),
+                (Some(s), false) => format!("trip in {s:.0} s (auto dump off)"),
+            };
+            let c = match (m.time_to_trip_s, m.auto_dump) {
+                (Some(s), true) if s < AUTO_DUMP_OVERDUE_S => style::DANGER,
+                (Some(s), false) if s < 60.0 => style::DANGER,
+                _ => style::DIM,
+            };
             ui.label(RichText::new(ttt).color(c));
             ui.label(format!("{} dumps", m.dumps));
             ui.label(if m.auto_dump {
