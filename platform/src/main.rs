@@ -98,6 +98,10 @@ enum Command {
         /// Run no shadow model.
         #[arg(long, conflicts_with = "model")]
         no_shadow: bool,
+        /// Do not record the demo session (assets/experiments/stabilize.toml) that a sessions
+        /// folder without any recording otherwise gets first, so there is something to replay.
+        #[arg(long)]
+        no_demo_session: bool,
         /// Shadow configuration (default: the shipped assets/shadow.toml).
         #[arg(long)]
         shadow_config: Option<PathBuf>,
@@ -438,6 +442,7 @@ fn run(cli: Cli) -> Result<()> {
             comedi,
             model,
             no_shadow,
+            no_demo_session,
             shadow_config,
             flight,
             bind,
@@ -493,6 +498,12 @@ fn run(cli: Cli) -> Result<()> {
                 };
                 Some(platform::link::ShadowSetup { model, name, toml, config })
             };
+            if !no_demo_session && let Some(p) = platform::link::demo_session::record_if_empty(&sessions, &flight)? {
+                println!(
+                    "demo session: {} (no recording yet: assets/experiments/stabilize.toml, to replay; --no-demo-session skips it)",
+                    p.display()
+                );
+            }
             platform::link::serve(platform::link::ServeOptions {
                 shadow,
                 rig,

@@ -967,3 +967,26 @@ fn recover_over_the_link_rights_a_tripped_platform() {
     );
     assert_eq!(t["frame"]["health"]["recovering"], false);
 }
+
+/// A fresh `platform serve` in an empty sessions folder offers something to replay: the demo
+/// session it records first (the shipped stabilize experiment), listed beside the live one and
+/// opened like any other.
+#[test]
+fn a_fresh_serve_offers_a_demo_session_to_replay() {
+    let dir = tmp("demo-session");
+    std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
+    let p = start_with(dir, &["--demo-session"]);
+    let mut c = Client::connect(&p);
+    c.send(json!({"type": "list_sessions"}));
+    let list = c.of_type(10.0, "sessions");
+    let names: Vec<String> = list["sessions"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|s| s["name"].as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    println!("sessions of a fresh serve: {names:?}");
+    let demo = names.iter().find(|n| n.starts_with("demo-stabilize-")).expect("the demo session is listed").clone();
+    c.send(json!({"type": "replay_open", "session": demo}));
+    let r = c.until(10.0, "the replay state", |v| v["type"] == "replay");
+    println!("replay of {demo}: {r}");
+    assert!(r["duration_s"].as_f64().is_some_and(|d| d > 59.0), "the 60-s demo");
+}

@@ -15,7 +15,8 @@ export function platformBin(root) {
 
 // Starts `bin serve` with `args` (in `cwd`); resolves with the process and the port it printed.
 export async function startPlatform(bin, args, cwd) {
-  const platform = spawn(bin, ["serve", "--bind", "127.0.0.1:0", ...args], { cwd, stdio: ["ignore", "pipe", "inherit"] });
+  // No demo session (a fresh folder's first recording): the journeys count their own sessions.
+  const platform = spawn(bin, ["serve", "--bind", "127.0.0.1:0", "--no-demo-session", ...args], { cwd, stdio: ["ignore", "pipe", "inherit"] });
   const port = await new Promise((ok, no) => {
     let buf = "";
     platform.stdout.on("data", (d) => {

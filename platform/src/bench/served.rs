@@ -32,7 +32,7 @@ impl Served {
             .arg("serve")
             .arg("--config")
             .arg(config)
-            .args(["--bind", "127.0.0.1:0", "--duration", &duration_s.to_string()])
+            .args(["--bind", "127.0.0.1:0", "--duration", &duration_s.to_string(), "--no-demo-session"])
             .arg("--sessions")
             .arg(&sessions)
             .arg("--token-file")

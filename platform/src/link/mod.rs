@@ -6,6 +6,7 @@
 pub mod auth;
 pub mod client;
 pub mod control_loop;
+pub mod demo_session;
 pub mod diagnose;
 pub mod files;
 pub mod hub;

@@ -58,13 +58,16 @@ pub fn start_with(dir: PathBuf, extra: &[&str]) -> Platform {
         })
         .args(["--bind", "127.0.0.1:0"])
         .args(if extra.contains(&"--duration") { &[][..] } else { &["--duration", "120"][..] })
+        // The demo session a fresh folder gets would be one more session in every list; the
+        // test of it asks for it with the test-only marker `--demo-session`.
+        .args(if extra.contains(&"--demo-session") { &[][..] } else { &["--no-demo-session"][..] })
         .arg("--sessions")
         .arg(dir.join("sessions"))
         .arg("--token-file")
         .arg(dir.join("token"))
         .arg("--link")
         .arg(dir.join("link.toml"))
-        .args(extra)
+        .args(extra.iter().filter(|a| **a != "--demo-session"))
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
