@@ -78,7 +78,8 @@ def copy_tree(src, dst):
 
 def clone(work):
     repo = os.path.join(work, "iacs")
-    subprocess.run(["git", "clone", "--quiet", ROOT, repo], check=True)
+    # safe.directory: a checkout owned by another user than the one running the check.
+    subprocess.run(["git", "-c", f"safe.directory={ROOT}", "clone", "--quiet", ROOT, repo], check=True)
     target = os.path.join(ROOT, "target")
     os.makedirs(target, exist_ok=True)
     os.symlink(target, os.path.join(repo, "target"))

@@ -87,7 +87,7 @@ phase "session by URL with the official TypeScript MCAP reader"
 # Headless ground station against a served platform: a PNG and the frame time.
 phase "headless ground station"
 mkdir -p target/headless
-./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 > target/headless/platform.log 2>&1 &
+./target/debug/platform serve --bind 127.0.0.1:18181 --sessions target/headless/sessions --duration 30 --no-demo-session > target/headless/platform.log 2>&1 &
 sleep 2
 ./target/debug/ground --headless --connect ws://127.0.0.1:18181/ws --screenshot target/headless/ground.png --size 1280x720 --wait 3
 test -s target/headless/ground.png

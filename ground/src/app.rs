@@ -446,8 +446,8 @@ impl GroundApp {
     }
 
     /// Sends a command with the next id (the session notes it for the ack lifecycle). While the
-    /// display is behind the rig, a command chosen by what the screen shows asks first; going to
-    /// Safe and stopping an identification never wait.
+    /// display is behind the rig, a command chosen by what the screen shows asks first; SAFE NOW,
+    /// ABORT and the others of [`never_waits`] never do.
     fn command(&mut self, command: Command) {
         let age = self.liveness.age();
         if age.stale && !self.store().replaying && !never_waits(&command) {
@@ -652,10 +652,18 @@ impl GroundApp {
     }
 }
 
-/// Commands that must never wait for a question: they make the rig safer whatever it does now.
+/// Commands that must never wait for a question: they make the rig safer whatever it does now
+/// (SAFE NOW, ABORT, the Safe mode button, stopping an identification, restoring an interlock).
 fn never_waits(c: &Command) -> bool {
     use shared::mode::Mode;
-    matches!(c, Command::SetMode { mode: Mode::Safe, .. } | Command::StopMoi)
+    matches!(
+        c,
+        Command::Safe
+            | Command::Abort
+            | Command::SetMode { mode: Mode::Safe, .. }
+            | Command::StopMoi
+            | Command::OverrideInterlock { overridden: false, .. }
+    )
 }
 
 impl eframe::App for GroundApp {

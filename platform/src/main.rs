@@ -488,7 +488,7 @@ fn run(cli: Cli) -> Result<()> {
                     Some(p) => (
                         platform::sim::config::RigConfig::load(p)?,
                         p.display().to_string(),
-                        std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", p.display()))?,
+                        platform::sim::config::RigConfig::resolved_text(p)?,
                     ),
                     None => (
                         platform::sim::config::RigConfig::default_rig(),
@@ -498,11 +498,17 @@ fn run(cli: Cli) -> Result<()> {
                 };
                 Some(platform::link::ShadowSetup { model, name, toml, config })
             };
-            if !no_demo_session && let Some(p) = platform::link::demo_session::record_if_empty(&sessions, &flight)? {
-                println!(
-                    "demo session: {} (no recording yet: assets/experiments/stabilize.toml, to replay; --no-demo-session skips it)",
-                    p.display()
-                );
+            // A lab's archive of real sessions gets no simulated demo in it.
+            if !no_demo_session && matches!(rig, platform::link::RigSource::Sim { .. }) {
+                match platform::link::demo_session::record_if_empty(&sessions) {
+                    Ok(Some(p)) => println!(
+                        "demo session: {} (no recording yet: assets/experiments/stabilize.toml, to replay; --no-demo-session skips it)",
+                        p.display()
+                    ),
+                    Ok(None) => {}
+                    // Something to replay is a convenience: the platform serves without it.
+                    Err(e) => eprintln!("demo session not recorded: {e:#}"),
+                }
             }
             platform::link::serve(platform::link::ServeOptions {
                 shadow,

@@ -313,6 +313,12 @@ fn recover_rights_a_platform_resting_on_its_stop() {
            do = { command = "set_mode", mode = "rw" }
            [[at]]
            t_s = 3.0
+           do = { command = "recover" }
+           [[at]]
+           t_s = 3.5
+           do = { command = "recover" }
+           [[at]]
+           t_s = 30.0
            do = { command = "recover" }"#,
     );
     let flight = FlightConfig::default_flight();
@@ -352,4 +358,10 @@ fn recover_rights_a_platform_resting_on_its_stop() {
     assert!(max_after < 3.0, "level in RW");
     assert!((yaw - yaw_at_recover.unwrap_or(f64::NAN)).abs() < 5.0, "at the yaw it had");
     assert!(!s.events.iter().any(|e| e.kind == EventKind::InterlockTrip && e.t_s > 3.0), "no trip after recover");
+    // One recover at a time (a second would restart its clock), and none on a level platform.
+    let rejected: Vec<&str> =
+        s.events.iter().filter(|e| e.kind == EventKind::CommandRejected).map(|e| e.message.as_str()).collect();
+    println!("rejected: {rejected:?}");
+    assert!(rejected.iter().any(|m| m.contains("already under way")));
+    assert!(rejected.iter().any(|m| m.contains("nothing to recover")));
 }

@@ -464,7 +464,7 @@ fn session_files_stream_with_ranges_etags_and_a_download_limit() {
 fn a_stopping_platform_says_so_to_each_connection() {
     let dir = tmp("stopping");
     std::fs::write(dir.join("link.toml"), include_str!("../../assets/link.toml")).expect("link.toml");
-    let p = start_with(dir, &["--duration", "3"]);
+    let p = start_with(dir, &["--duration", "8"]);
     let mut a = Client::connect(&p);
     let mut b = Client::connect(&p);
     b.operator(&p);
@@ -634,7 +634,7 @@ fn shadow_of_a_null_rig_stays_in_the_noise_band() {
     assert!(cpu > 0.0 && cpu < 0.5, "shadow CPU {cpu}");
 }
 
-/// The shipped demo rig (`assets/demo-rig.toml`: the centre of mass twice as far off the pivot
+/// The shipped demo rig (`assets/demo-rig.toml`: the centre of mass three times as far off the pivot
 /// as the model's): the idle platform swings differently, the live residual leaves the noise
 /// band on the body rates and the where-share names them.
 #[test]
@@ -939,11 +939,19 @@ fn recover_over_the_link_rights_a_tripped_platform() {
     assert!(refused["reason"].as_str().unwrap_or_default().contains("Tilt"));
     c.send(json!({"type": "command", "id": 2, "command": {"command": "recover"}}));
     c.ack(2, "accepted");
-    let done = c.until(60.0, "recover done", |v| {
-        v["type"] == "event" && v["event"]["message"].as_str().is_some_and(|m| m.starts_with("recover done"))
-    });
-    println!("{}", done["event"]["message"]);
     // The operator's heartbeat keeps the link watchdog quiet while the platform levels.
+    let mut done = None;
+    for _ in 0..60 {
+        c.send(json!({"type": "heartbeat"}));
+        done = c.try_until(1.0, |v| {
+            v["type"] == "event" && v["event"]["message"].as_str().is_some_and(|m| m.starts_with("recover done"))
+        });
+        if done.is_some() {
+            break;
+        }
+    }
+    let done = done.expect("recover done within 60 s");
+    println!("{}", done["event"]["message"]);
     let mut level = None;
     for _ in 0..30 {
         c.send(json!({"type": "heartbeat"}));

@@ -74,7 +74,7 @@ impl Liveness {
                     rig_t_s: Some(rig_t_s),
                     lag_s: Some(lag),
                     behind_s: Some(behind),
-                    stale: lag > STALE_AFTER_S + period || behind > STALE_ON_SCREEN_S,
+                    stale: lag > STALE_AFTER_S + period || behind > STALE_ON_SCREEN_S + period,
                 }
             }
             Some((rig_t_s, _)) => LiveAge { rig_t_s: Some(rig_t_s), ..LiveAge::default() },

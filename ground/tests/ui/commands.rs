@@ -362,11 +362,16 @@ fn a_display_behind_the_rig_says_so_and_commands_ask_first() {
     h.get_by_label("Confirm").click();
     h.run();
     assert_eq!(commands(h.state()), vec![(1, Command::SetMode { mode: Mode::Rw, confirm: false })]);
-    // Safe never waits.
+    // Safe, SAFE NOW and ABORT never wait.
     h.get_by_label("Safe").click();
     h.run();
-    println!("Safe while behind: {:?}", commands(h.state()));
-    assert_eq!(commands(h.state()).len(), 2);
+    h.get_by_label("SAFE NOW").click();
+    h.run();
+    h.get_by_label("ABORT").click();
+    h.run();
+    let sent: Vec<Command> = commands(h.state()).into_iter().skip(1).map(|(_, c)| c).collect();
+    println!("Safe, SAFE NOW, ABORT while behind: {sent:?}");
+    assert_eq!(sent, vec![Command::SetMode { mode: Mode::Safe, confirm: false }, Command::Safe, Command::Abort]);
     assert!(h.state().pending_confirmation().is_none());
 }
 

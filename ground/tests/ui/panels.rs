@@ -43,7 +43,7 @@ fn live_readouts_sequence_momentum_and_gains_in_force() {
         count(&h, "3533")
     );
     assert_eq!((count(&h, "+1432"), count(&h, "-1432"), count(&h, "+3000"), count(&h, "3533")), (2, 2, 2, 4));
-    h.get_by_label("trip in 412 s");
+    h.get_by_label("trip in 412 s: an automatic dump comes first");
     h.get_by_label("2 dumps");
     h.get_by_label_contains("in force: Gp [6.3, 6.3, 7.2]");
     snapshot(&mut h, "ui_sequence", "spin-up to CMG at 48 %");

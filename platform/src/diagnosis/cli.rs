@@ -64,11 +64,7 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         None => DiagnosisConfig::default_config(),
     };
     let (rig, name, text) = match &a.model {
-        Some(p) => (
-            RigConfig::load(p)?,
-            p.display().to_string(),
-            std::fs::read_to_string(p).map_err(|e| anyhow!("{}: cannot read: {e}", p.display()))?,
-        ),
+        Some(p) => (RigConfig::load(p)?, p.display().to_string(), RigConfig::resolved_text(p)?),
         None => {
             (RigConfig::default_rig(), "nominal (assets/iacs.toml)".to_string(), RigConfig::DEFAULT_TOML.to_string())
         }

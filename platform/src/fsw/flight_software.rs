@@ -243,6 +243,7 @@ impl FlightSoftware {
         tel.seq = self.seq;
         tel.t_s = t_s;
         tel.mode = self.modes.mode();
+        tel.health.recovering = self.modes.is_recovering();
         tel.timing = timing;
         tel.truth = None;
         self.seq += 1;

@@ -145,8 +145,18 @@ impl ModeManager {
     /// modes other than Idle, Safe and RW (they have their own way back to level).
     pub fn recover(&mut self, x: &ModeInputs) -> Result<Event, String> {
         let from = self.mode;
+        if self.recovering_since.is_some() {
+            return Err("a recover is already under way".into());
+        }
         if !matches!(from, Mode::Idle | Mode::Safe | Mode::Rw) {
             return Err(format!("recover starts from idle, safe or rw mode (now {}): go to rw first", from.name()));
+        }
+        let rearm = self.interlocks.recover_rearm_deg;
+        if x.tilt_rad < rearm * DEG_TO_RAD {
+            return Err(format!(
+                "nothing to recover: tilt {:.1}° is below {rearm:.1}° (set_mode rw levels it with the interlock armed)",
+                x.tilt_rad / DEG_TO_RAD
+            ));
         }
         let c = self.conditions(Mode::Rw, x);
         for il in Interlock::ALL {
@@ -279,6 +289,8 @@ impl ModeManager {
             Mode::Idle | Mode::Safe | Mode::Rw => {}
         }
         self.mode = to;
+        // Any other transition ends a recover: the tilt interlock is armed again at once.
+        self.recovering_since = None;
         Ok(Event { t_s: x.t_s, kind: EventKind::ModeChange, message: format!("mode {} -> {}", from.name(), to.name()) })
     }
 
@@ -360,6 +372,7 @@ impl ModeManager {
     pub fn safe(&mut self, t_s: f64, why: &str) -> Event {
         let from = self.mode;
         self.mode = Mode::Safe;
+        self.recovering_since = None;
         Event { t_s, kind: EventKind::ModeChange, message: format!("mode {} -> safe: {why}", from.name()) }
     }
 }

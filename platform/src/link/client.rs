@@ -372,6 +372,10 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
         burst: hub.cfg.rate_limit_burst,
     };
     let mut stopping = hub.stopping.subscribe();
+    // Connected after the stop was signalled: told at once (changed() only sees later sends).
+    if stopping.borrow().is_some() {
+        stopping.mark_changed();
+    }
     let mut limited_since: Option<Instant> = None;
     let mut replay_tick = tokio::time::interval(std::time::Duration::from_millis(REPLAY_TICK_MS));
     let mut last_replay = Instant::now();

@@ -2,7 +2,8 @@
 //! recording yet records one first, the shipped `assets/experiments/stabilize.toml` (the paper's
 //! Figs 18–21 levelling) in batch, named `demo-stabilize-…` and described as a demo, so the
 //! Replay panel of a first-time user lists a finished session beside the live one.
-//! `--no-demo-session` skips it.
+//! `--no-demo-session` skips it, and so does a platform flying anything but its own simulated
+//! rig (a lab's archive of real sessions gets no simulated one).
 
 use crate::executive::batch::{BatchOptions, run};
 use crate::executive::experiment::Experiment;
@@ -17,7 +18,7 @@ const EXPERIMENT_FILE: &str = "assets/experiments/stabilize.toml";
 
 /// Records the demo session into `dir` when it holds no `.mcap` file; its path, or None when
 /// there was something to replay already.
-pub fn record_if_empty(dir: &Path, flight: &FlightConfig) -> Result<Option<PathBuf>> {
+pub fn record_if_empty(dir: &Path) -> Result<Option<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the sessions folder", dir.display()))?;
     let has_one = std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot list the sessions folder", dir.display()))?
@@ -32,7 +33,9 @@ pub fn record_if_empty(dir: &Path, flight: &FlightConfig) -> Result<Option<PathB
         "Demo session, recorded by platform serve at its first start in an empty sessions folder ({EXPERIMENT_FILE}): {}",
         exp.description
     );
-    let s = run(&exp, flight, BatchOptions { out_dir: Some(dir), progress: false, observer: None })
+    // The shipped flight software, as the session's metadata says (`flight: default`).
+    let flight = FlightConfig::default_flight();
+    let s = run(&exp, &flight, BatchOptions { out_dir: Some(dir), progress: false, observer: None })
         .map_err(|e| anyhow!("the demo session ({EXPERIMENT_FILE}): {e:#}"))?;
     Ok(s.session)
 }

@@ -114,6 +114,17 @@ impl RigConfig {
         config::load_toml_extending(path, Self::DEFAULT_TOML, Self::parse)
     }
 
+    /// The text of a rig file with its `extends` resolved: a whole rig file, self-contained (a
+    /// model handed on, written into a report or downloaded must not depend on the folder it
+    /// came from).
+    pub fn resolved_text(path: &Path) -> Result<String, ConfigError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        config::resolve_extends(&text, dir, Self::DEFAULT_TOML)
+            .map_err(|e| ConfigError::InFile { path: path.to_path_buf(), error: Box::new(e) })
+    }
+
     pub fn parse(text: &str) -> Result<RigConfig, ConfigError> {
         let cfg: RigConfig = config::parse_toml(text)?;
         cfg.validate()?;

@@ -21,16 +21,16 @@ fn a_page_drawing_fresh_frames_often_is_live() {
 }
 
 #[test]
-fn fresh_frames_drawn_once_a_second_are_behind() {
+fn fresh_frames_drawn_less_than_once_a_second_are_behind() {
     let mut l = Liveness::default();
     let mut last = LiveAge::default();
     for k in 0..5 {
-        let now = T0 + k as f64;
+        let now = T0 + k as f64 * 1.25;
         last = l.on_draw(now, Some((k as f64, ns(now - 0.05))), 20.0);
     }
-    println!("fresh frames drawn at 1 Hz: {last:?}");
-    assert!(last.stale, "each stays on screen for a second");
-    assert!(last.behind_s.unwrap_or(0.0) > 1.0);
+    println!("fresh frames drawn every 1.25 s: {last:?}");
+    assert!(last.stale, "each stays on screen for 1.25 s");
+    assert!(last.behind_s.unwrap_or(0.0) > 1.25);
 }
 
 #[test]

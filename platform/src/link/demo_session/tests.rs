@@ -4,14 +4,13 @@ use super::*;
 fn an_empty_folder_gets_the_demo_session_and_a_full_one_nothing() {
     let dir = std::env::temp_dir().join(format!("iacs-demo-session-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let flight = FlightConfig::default_flight();
-    let made = record_if_empty(&dir, &flight).expect("demo session").expect("recorded into an empty folder");
+    let made = record_if_empty(&dir).expect("demo session").expect("recorded into an empty folder");
     let name = made.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let s = crate::session::Session::open(&made).expect("a readable session");
     let n = s.messages_as::<shared::telemetry::Telemetry>("/telemetry").expect("/telemetry").count();
     println!("demo session {name}: {n} telemetry frames");
     assert!(name.starts_with("demo-stabilize-") && name.ends_with(".mcap"), "{name}");
     assert!(n >= 11_000, "60 s at 200 Hz");
-    assert_eq!(record_if_empty(&dir, &flight).expect("second call"), None, "not again once there is one");
+    assert_eq!(record_if_empty(&dir).expect("second call"), None, "not again once there is one");
     let _ = std::fs::remove_dir_all(&dir);
 }
