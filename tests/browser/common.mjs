@@ -94,6 +94,22 @@ export function pageDriver(page, { out, fail, counter }) {
     if (r.y + r.h / 2 > canvas.height || r.y < 0) fail(`widget ${name} is off screen (y ${r.y}): scrolled out of its panel`);
     await page.mouse.click(canvas.x + r.x + r.w * fx, canvas.y + r.y + r.h / 2);
     await sleep(150);
+    // On a busy machine the page may fall behind the rig: a command then asks first ("The
+    // screen shows the rig as it was N s ago…"). The operator reads it and confirms; so does
+    // the journey, and says so.
+    if (name !== "confirm" && name !== "cancel") {
+      const behind = (p) => typeof p === "string" && p.startsWith("The screen shows the rig as it was");
+      let s = await state();
+      // The question comes with the next frame, which a behind page draws late.
+      for (let k = 0; k < 20 && s.stale && !behind(s.pending_confirmation); k++) {
+        await sleep(100);
+        s = await state();
+      }
+      if (behind(s.pending_confirmation)) {
+        console.log(`display behind at ${name}: "${s.pending_confirmation}" -> Confirm`);
+        await click("confirm");
+      }
+    }
   }
   async function typeInto(name, text) {
     await click(name);

@@ -2,6 +2,9 @@
 //! client's role and authority, the live mode and mode sequence, the rig time, the interlocks,
 //! and the last refusal.
 
+/// Width of the top bar's LIVE / "DISPLAY N s BEHIND" slot [points].
+const LIVE_SLOT_W: f32 = 170.0;
+
 use super::GroundApp;
 use super::checks::TILT_MARGIN_DEG;
 use super::style;
@@ -89,28 +92,37 @@ impl GroundApp {
                 ui.label(format!("t {:.2} s", t.t_s));
             } else if let Some(t) = self.session.store().latest.as_ref() {
                 let age = self.live_age();
+                // LIVE and the warning take the same width: the bar must not re-wrap (and move
+                // every panel under an operator's pointer) when the warning comes and goes.
+                let slot = egui::vec2(LIVE_SLOT_W, ui.spacing().interact_size.y);
                 if age.stale {
                     let behind = super::liveness::lag_words(age.behind_s.unwrap_or(0.0));
+                    let lowered = self
+                        .rate
+                        .lowered_hz
+                        .map(|hz| format!(" Telemetry is lowered to {hz:.0} Hz until it catches up."))
+                        .unwrap_or_default();
                     let r = ui
-                        .label(
-                            RichText::new(format!(" DISPLAY {behind} BEHIND THE RIG "))
-                                .color(egui::Color32::WHITE)
-                                .background_color(style::DANGER)
-                                .strong(),
+                        .add_sized(
+                            slot,
+                            egui::Label::new(
+                                RichText::new(format!(" DISPLAY {behind} BEHIND "))
+                                    .color(egui::Color32::WHITE)
+                                    .background_color(style::DANGER)
+                                    .strong(),
+                            ),
                         )
                         .on_hover_text(format!(
-                            "the newest frame drawn is {} old by this computer's clock and the screen is redrawn \
-                             every {} or so: this computer is too busy to keep up. Commands ask first while this shows. \
-                             (If this computer's clock is ahead of the platform's, the lag is the clocks' difference.)",
+                            "the display is behind the rig: the newest frame drawn is {} old by this computer's clock and \
+                             the screen is redrawn every {} or so, so this computer is too busy to keep up. Commands ask \
+                             first while this shows.{lowered} (If this computer's clock is ahead of the platform's, \
+                             the lag is the clocks' difference.)",
                             super::liveness::lag_words(age.lag_s.unwrap_or(0.0)),
                             super::liveness::lag_words((age.behind_s.unwrap_or(0.0) - age.lag_s.unwrap_or(0.0)).max(0.0)),
                         ));
                     self.rects.push(("display_behind".to_string(), r.rect));
-                    if let Some(hz) = self.rate.lowered_hz {
-                        ui.label(RichText::new(format!("telemetry lowered to {hz:.0} Hz to catch up")).color(style::WARN));
-                    }
                 } else {
-                    ui.label(RichText::new("LIVE").color(style::OK).strong());
+                    ui.add_sized(slot, egui::Label::new(RichText::new("LIVE").color(style::OK).strong()));
                 }
                 let r = ui.label(RichText::new(format!("mode {}", t.mode.name().to_uppercase())).strong().size(15.0));
                 self.rects.push(("live_mode".to_string(), r.rect));

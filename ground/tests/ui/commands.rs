@@ -346,12 +346,13 @@ fn a_display_behind_the_rig_says_so_and_commands_ask_first() {
     let age = h.state().live_age();
     println!("display age: {age:?}");
     assert!(age.stale && (age.lag_s.unwrap_or(0.0) - 12.3).abs() < 1e-3);
-    let behind = h.query_all_by_label_contains("BEHIND THE RIG").count();
-    println!("\"BEHIND THE RIG\" shown {behind}× (the top bar and the plots' header)");
+    let behind = h.query_all_by_label_contains("BEHIND").count();
+    println!("\"BEHIND\" shown {behind}× (the top bar and the plots' header)");
     assert_eq!(behind, 2);
     let live = h.query_all_by_label("LIVE").count();
     println!("LIVE shown {live}× while 12 s behind");
     assert_eq!(live, 0, "neither the top bar nor the plots say LIVE");
+    snapshot(&mut h, "ui_display_behind", "the display 12 s behind the rig");
     h.get_by_label("RW").click();
     h.run();
     let pending = h.state().pending_confirmation().cloned();
