@@ -61,7 +61,8 @@ try {
   async function phase(name, throttle, secs) {
     await cdp.send("Emulation.setCPUThrottlingRate", { rate: throttle });
     const lags = [];
-    let lies = 0, falseAlarms = 0;
+    let falseAlarms = 0;
+    const unflagged = [];
     for (let k = 0; k < secs; k++) {
       await sleep(1000);
       // The platform's time first: the page's answer may come late under the throttle, and
@@ -72,16 +73,23 @@ try {
       const behind = now - s.rig_t_s;
       lags.push(behind);
       // A lie: more than 1 s behind and not saying so.
-      if (behind > 1.0 && !s.stale) lies += 1;
+      // A lie: more than 1 s behind and the warning not shown within a second (this sample
+      // or the next, issue 25's "or the warning shows within 1 s").
+      if (behind > 1.0 && !s.stale) unflagged.push(k);
       // A false alarm: the warning while the page keeps up. The first seconds after the CPU
       // comes back do not count: the page still weighs its slow draws of the last 2 s.
       if (s.stale && behind < 0.5 && s.behind_s < 0.5 && !(name === "recovered" && k < 3)) falseAlarms += 1;
       rows.push({ phase: name, k, platform_t_s: now, page_t_s: s.rig_t_s, behind_s: behind, lag_s: s.lag_s, stale: s.stale });
     }
     if (lags.length < secs / 3) fail(`${name}: only ${lags.length} samples of the page's rig time in ${secs} s`);
+    const mine = rows.filter((r) => r.phase === name);
+    const lies = unflagged.filter((k) => {
+      const next = mine.find((r) => r.k === k + 1);
+      return !(next && (next.stale || next.behind_s <= 1.0));
+    }).length;
     const max = Math.max(0, ...lags);
     const stale = rows.filter((r) => r.phase === name && r.stale).length;
-    figure(`${name} (CPU ÷${throttle}): page behind the platform max ${max.toFixed(2)} s over ${lags.length} samples; warning shown in ${stale}; unflagged > 1 s: ${lies}`);
+    figure(`${name} (CPU ÷${throttle}): page behind the platform max ${max.toFixed(2)} s over ${lags.length} samples; warning shown in ${stale}; > 1 s behind unflagged: ${unflagged.length} for one sample, ${lies} for longer`);
     return { max, lies, falseAlarms, stale };
   }
 
@@ -92,7 +100,7 @@ try {
   await page.screenshot({ path: join(out, "recovered.png") });
   // A hiccup of this busy machine may really hold the page back once: at most 2 in 10.
   check(calm.max < 1.0 && calm.stale <= 2, `unthrottled: within 1 s, the warning in ${calm.stale} of 10 samples`);
-  check(slow.lies === 0, "throttled: never more than 1 s behind without the warning");
+  check(slow.lies === 0, "throttled: never more than 1 s behind without the warning within a second");
   check(calm.falseAlarms + slow.falseAlarms + recover.falseAlarms === 0, "no warning while within 0.5 s");
   const last = rows.filter((r) => r.phase === "recovered").slice(-3);
   check(last.every((r) => r.behind_s < 1.0 && !r.stale), "caught up once the CPU is back");
