@@ -221,6 +221,8 @@ pub struct GroundApp {
     clock: fn() -> f64,
     /// Fewer frames while the display cannot keep up.
     rate: liveness::RateGovernor,
+    /// A Connect asked while this client holds authority, waiting for the operator's yes.
+    pending_reconnect: Option<String>,
 }
 
 impl GroundApp {
@@ -273,6 +275,7 @@ impl GroundApp {
             liveness: liveness::Liveness::default(),
             clock: liveness::wall_now_unix_s,
             rate: liveness::RateGovernor::default(),
+            pending_reconnect: None,
         }
     }
 
@@ -550,6 +553,42 @@ impl GroundApp {
         egui::Panel::right("plots").resizable(true).default_size(460.0).show(ui, |ui| self.plots_panel(ui));
         egui::CentralPanel::default().show(ui, |ui| self.view3d_panel(ui, render_state));
         self.confirm_dialog(ui);
+        self.reconnect_dialog(ui);
+    }
+
+    /// Connect while holding command authority: the new connection starts without it, and a
+    /// rig in thrusters mode goes to Safe when the link watchdog misses its operator. Ask first.
+    fn reconnect_dialog(&mut self, ui: &mut egui::Ui) {
+        let Some(url) = self.pending_reconnect.clone() else { return };
+        let mut decision = None;
+        let modal = egui::Modal::new(egui::Id::unique("confirm_reconnect")).show(ui.ctx(), |ui| {
+            ui.set_max_width(360.0);
+            ui.heading(egui::RichText::new("You hold command authority").color(style::WARN));
+            ui.label(format!(
+                "Connecting to {url} drops it: the new connection starts as a viewer, and the platform's link \
+                 watchdog sends a rig in thrusters mode to Safe when its operator goes quiet. Connect anyway?"
+            ));
+            ui.horizontal(|ui| {
+                let c = ui.button(egui::RichText::new("Connect anyway").strong());
+                if self.track("reconnect_confirm", c).clicked() {
+                    decision = Some(true);
+                }
+                if ui.button("Stay connected").clicked() {
+                    decision = Some(false);
+                }
+            });
+        });
+        if modal.should_close() && decision.is_none() {
+            decision = Some(false);
+        }
+        match decision {
+            Some(true) => {
+                self.pending_reconnect = None;
+                self.connect(&url);
+            }
+            Some(false) => self.pending_reconnect = None,
+            None => {}
+        }
     }
 
     /// The live alerts raised during a replay: red, above everything, until acknowledged.

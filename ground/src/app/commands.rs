@@ -200,7 +200,11 @@ impl GroundApp {
             let b = ui.button("Connect");
             if self.track("connect", b).clicked() {
                 let u = self.forms.url.trim().to_string();
-                if u.starts_with("ws://") || u.starts_with("wss://") {
+                if (u.starts_with("ws://") || u.starts_with("wss://")) && self.session.holds_authority() {
+                    // A new connection drops the authority this one holds (and with it the
+                    // watchdog's operator): ask first.
+                    self.pending_reconnect = Some(u);
+                } else if u.starts_with("ws://") || u.starts_with("wss://") {
                     self.connect(&u);
                 } else {
                     self.session.set_notice(format!("`{u}` is not a WebSocket URL (ws://HOST:PORT/ws)"));

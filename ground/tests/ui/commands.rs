@@ -407,3 +407,24 @@ fn after_a_tilt_trip_the_mode_panel_says_why_and_offers_recover() {
     println!("recovering: {shown}");
     assert_eq!(h.query_all_by_label("Recover").count(), 0);
 }
+
+#[test]
+fn connect_while_holding_authority_asks_first() {
+    let mut h = harness(fed_app(40));
+    h.run();
+    assert!(h.state().session().holds_authority());
+    let url = h.query_all_by_label("URL").find(|n| n.accesskit_node().role() == egui::accesskit::Role::TextInput);
+    let url = url.expect("the URL field");
+    url.focus();
+    url.type_text("ws://127.0.0.1:9/ws");
+    h.run();
+    h.get_by_label("Connect").click();
+    h.run();
+    let asked = text_of(&h.get_by_label_contains("Connecting to ws://127.0.0.1:9/ws drops it"));
+    println!("asked: {asked}");
+    assert!(h.state().session().holds_authority(), "nothing changed before the answer");
+    h.get_by_label("Stay connected").click();
+    h.run();
+    assert_eq!(h.query_all_by_label_contains("Connecting to").count(), 0);
+    assert!(h.state().session().holds_authority(), "still connected, still holding authority");
+}
