@@ -189,8 +189,20 @@ try {
   await typeInto("gain_gp_x", "5.5");
 
   // Thrusters, through the confirmation dialog.
-  await click("mode_thrusters");
-  const dialog = await waitState((s) => s.pending_confirmation, 20, "thrusters confirmation dialog");
+  // Right after typing, a busy page may take a click for the text field's focus: click again
+  // when no dialog came (a person would too).
+  let dialog = null;
+  for (let attempt = 1; attempt <= 3 && !dialog; attempt++) {
+    await click("mode_thrusters");
+    const end = Date.now() + 8000;
+    while (Date.now() < end && !dialog) {
+      const s = await state();
+      if (s.pending_confirmation) dialog = s;
+      else await sleep(200);
+    }
+    if (!dialog) console.log(`thrusters click ${attempt}: no dialog within 8 s`);
+  }
+  if (!dialog) fail("thrusters confirmation dialog: not shown after 3 clicks");
   console.log("dialog:", dialog.pending_confirmation);
   check(live.mode !== "thrusters", "nothing happens before confirming");
   await shot("thrusters-confirm");
