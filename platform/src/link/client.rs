@@ -320,6 +320,27 @@ impl Client {
     }
 }
 
+/// Sends our Close (`code`, `reason`) and completes the closing handshake (the client's Close)
+/// before the socket is dropped, so the client reads our Close frame rather than a reset; a
+/// client that stays silent is let go after `secs`.
+async fn close_and_wait(
+    close_tx: &mpsc::Sender<CloseFrame>,
+    stream: &mut futures_util::stream::SplitStream<WebSocket>,
+    code: u16,
+    reason: String,
+    secs: f64,
+) {
+    let _ = close_tx.send(CloseFrame { code, reason: Utf8Bytes::from(reason) }).await;
+    let _ = tokio::time::timeout(std::time::Duration::from_secs_f64(secs), async {
+        while let Some(Ok(m)) = stream.next().await {
+            if matches!(m, Message::Close(_)) {
+                break;
+            }
+        }
+    })
+    .await;
+}
+
 /// Serves one connection until it closes.
 pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
     let (tx, mut rx) = mpsc::channel::<ServerMessage>(hub.cfg.client_queue);
@@ -396,17 +417,7 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
                 };
                 if text.len() > hub.cfg.max_message_bytes {
                     let reason = format!("message of {} bytes is over the {} byte limit", text.len(), hub.cfg.max_message_bytes);
-                    let _ = close_tx.send(CloseFrame { code: CLOSE_TOO_BIG, reason: Utf8Bytes::from(reason) }).await;
-                    // Complete the closing handshake (the client's Close) before dropping the
-                    // socket, so the client reads our Close frame rather than a reset.
-                    let _ = tokio::time::timeout(std::time::Duration::from_secs(2), async {
-                        while let Some(Ok(m)) = stream.next().await {
-                            if matches!(m, Message::Close(_)) {
-                                break;
-                            }
-                        }
-                    })
-                    .await;
+                    close_and_wait(&close_tx, &mut stream, CLOSE_TOO_BIG, reason, 2.0).await;
                     break;
                 }
                 if !bucket.take() {
@@ -427,16 +438,7 @@ pub async fn serve(socket: WebSocket, hub: Arc<Hub>, peer: String) {
             }
             _ = stopping.changed() => {
                 let reason = stopping.borrow().clone().unwrap_or_else(|| "platform stopped".into());
-                let _ = close_tx.send(CloseFrame { code: CLOSE_GOING_AWAY, reason: Utf8Bytes::from(reason) }).await;
-                // The client's Close ends the handshake; a silent one is let go after a second.
-                let _ = tokio::time::timeout(std::time::Duration::from_secs(1), async {
-                    while let Some(Ok(m)) = stream.next().await {
-                        if matches!(m, Message::Close(_)) {
-                            break;
-                        }
-                    }
-                })
-                .await;
+                close_and_wait(&close_tx, &mut stream, CLOSE_GOING_AWAY, reason, 1.0).await;
                 break;
             }
             t = tel.recv() => match t {
